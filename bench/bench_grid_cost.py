@@ -148,11 +148,13 @@ def run(context: BenchContext) -> Section:
                                  repeat=repeat) * 1e6]]
     if compiled is not None:
         repeats = 2000
-        compiled_samv.step_12x12(model_covariance, covariances[0].astype(np.complex128), 1)
+        root = compiled_samv.covariance_roots(covariances[:1])[0][0]
+        compiled_samv.step_12x12(model_covariance, root, 1)
         seconds = median_seconds(lambda: compiled_samv.step_12x12(
-            model_covariance, covariances[0].astype(np.complex128), repeats),
+            model_covariance, root, repeats),
             repeat=max(5, repeat // 3)) / repeats
-        step_rows.append(['compiled inverse (Gauss-Jordan) + sandwich R^-1 R^ R^-1', seconds * 1e6])
+        step_rows.append(['compiled inverse (Cholesky) + sandwich R^-1 R^ R^-1 (via chol(R^))',
+                          seconds * 1e6])
         figures['grid_cost.compiled_12x12_us'] = round(seconds * 1e6, 2)
     parts.append('The fixed part alone, us per matrix:\n\n'
                  + markdown_table(['step', 'us'], step_rows))
@@ -223,7 +225,9 @@ def run(context: BenchContext) -> Section:
         figures['grid_cost.compiled_equal_accuracy_ratio'] = round(equal_accuracy, 2)
         parts.append(
             f'Compiled vs numpy on the dense lattice: max |p_compiled - p_numpy| / max p = '
-            f'{deviation:.2g} (float32 products summed in another order), same strongest cell: '
+            f'{deviation:.2g} (float32 products in another order and the sandwich through '
+            'chol(R^): the same updates in other roundings, which 20 squared-ratio steps '
+            f'amplify), same strongest cell: '
             f'{same_peak}. At equal accuracy rather than equal iterations (the dense lattice '
             f'needs ~{4 * estimator.iterations} iterations to resolve the Table 2 pair as often '
             'as the adaptive grid does in 20: "Same accuracy" under Imaging), compiled dense / '

@@ -5,10 +5,10 @@ numpy calls. This module runs the same algorithm (same co-array features, period
 over-relaxation exponent, power ceiling, noise update and floor) with no Python in the loop:
 one compiled call per SAMV run, the ``O(F G)`` products through BLAS (``np.dot`` inside
 numba calls the same sgemv / sgemm as numpy) and the 12 x 12 algebra (model covariance, its
-inverse by Gauss-Jordan, the sandwich ``R^-1 R^ R^-1``, their features) in compiled
-complex128 loops. It exists to measure what the adaptive-vs-dense ratio becomes once the
-per-call overhead is gone (``bench_grid_cost``); the pipeline does not use it (numba is a
-benchmark-only dependency).
+inverse by Cholesky, the sandwich ``R^-1 R^ R^-1`` through a square root of ``R^``, their
+features) in compiled complex128 loops. It exists to measure what the adaptive-vs-dense ratio
+becomes once the per-call overhead is gone (``bench_grid_cost``); the pipeline does not use it
+(numba is a benchmark-only dependency).
 """
 
 from __future__ import annotations
@@ -45,37 +45,65 @@ def coarray_pairs(maps: HermitianFeatures) -> tuple[np.ndarray, np.ndarray, np.n
 if AVAILABLE:
     @numba.njit(cache=True, fastmath=True, boundscheck=False)
     def _hermitian_inverse(model, inverse, work):  # pragma: no cover - compiled
-        """Gauss-Jordan inverse of a Hermitian positive-definite matrix (no pivoting needed).
+        """Inverse of a Hermitian positive-definite matrix by Cholesky: ``model = C C^H``,
+        ``U = C^-1`` (in ``work``), ``inverse = U^H U``.
 
         Returns False where a pivot is not positive (a singular model covariance).
         """
         size = model.shape[0]
-        for i in range(size):
-            for j in range(size):
-                work[i, j] = model[i, j]
-                inverse[i, j] = 0.0
-            inverse[i, i] = 1.0
-        for k in range(size):
-            pivot = work[k, k].real
+        for j in range(size):
+            pivot = model[j, j].real
+            for k in range(j):
+                pivot -= work[j, k].real ** 2 + work[j, k].imag ** 2
             if not pivot > 0.0:
                 return False
-            scale = 1.0 / pivot
-            for j in range(size):
-                work[k, j] *= scale
-                inverse[k, j] *= scale
-            for i in range(size):
-                if i != k:
-                    factor = work[i, k]
-                    for j in range(size):
-                        work[i, j] -= factor * work[k, j]
-                        inverse[i, j] -= factor * inverse[k, j]
+            diagonal = np.sqrt(pivot)
+            work[j, j] = diagonal
+            for i in range(j + 1, size):
+                value = model[i, j]
+                for k in range(j):
+                    value -= work[i, k] * work[j, k].conjugate()
+                work[i, j] = value / diagonal
+        for i in range(size):  # U = C^-1 in place, row by row (rows above are already U)
+            scale = 1.0 / work[i, i].real
+            for j in range(i):
+                value = 0j
+                for k in range(j, i):
+                    value -= work[i, k] * work[k, j]
+                work[i, j] = value * scale
+            work[i, i] = scale
+        for i in range(size):
+            for j in range(i, size):
+                value = 0j
+                for k in range(j, size):
+                    value += work[k, i].conjugate() * work[k, j]
+                inverse[i, j] = value
+                inverse[j, i] = value.conjugate()
         return True
 
     @numba.njit(cache=True, fastmath=True, boundscheck=False)
-    def _samv2_bins(covariances, grids, power, noise, iterations, exponents, floors,
+    def _sandwich(inverse, root, lower, work, sandwich):  # pragma: no cover - compiled
+        """Upper triangle of ``R^-1 R^ R^-1 = W W^H`` with ``W = R^-1 S``, ``R^ = S S^H``
+        (``S`` lower triangular when ``lower``: half the products)."""
+        size = inverse.shape[0]
+        for i in range(size):
+            for j in range(size):
+                value = 0j
+                for k in range(j if lower else 0, size):
+                    value += inverse[i, k] * root[k, j]
+                work[i, j] = value
+        for i in range(size):
+            for j in range(i, size):
+                value = 0j
+                for k in range(size):
+                    value += work[i, k] * work[j, k].conjugate()
+                sandwich[i, j] = value
+
+    @numba.njit(cache=True, fastmath=True, boundscheck=False)
+    def _samv2_bins(roots, lower, grids, power, noise, iterations, exponents, floors,
                     ceilings, pair_i, pair_j, pair_group, groups):  # pragma: no cover
         """SAMV-2 for every bin in place; returns the first singular bin + 1, else 0."""
-        batch, size = covariances.shape[0], covariances.shape[1]
+        batch, size = roots.shape[0], roots.shape[1]
         features, count = grids.shape[1], grids.shape[2]
         sums = np.empty(features, np.float32)
         both_features = np.empty((2, features), np.float32)  # [features(R^-1); features(M)]
@@ -87,7 +115,6 @@ if AVAILABLE:
         pairs = pair_i.shape[0]
         for b in range(batch):
             grid = grids[b if grids.shape[0] > 1 else 0]
-            covariance = covariances[b]
             bin_power = power[b]
             exponent = exponents[b]
             sigma2 = noise[b]
@@ -101,21 +128,7 @@ if AVAILABLE:
                     model[pair_j[q], pair_i[q]] = value.conjugate()
                 if not _hermitian_inverse(model, inverse, work):
                     return b + 1
-                # sandwich = R^-1 R^ R^-1: work = R^-1 R^, then its product with R^-1.
-                for i in range(size):
-                    for j in range(size):
-                        work[i, j] = 0.0
-                    for k in range(size):
-                        factor = inverse[i, k]
-                        for j in range(size):
-                            work[i, j] += factor * covariance[k, j]
-                for i in range(size):
-                    for j in range(size):
-                        sandwich[i, j] = 0.0
-                    for k in range(size):
-                        factor = work[i, k]
-                        for j in range(i, size):
-                            sandwich[i, j] += factor * inverse[k, j]
+                _sandwich(inverse, roots[b], lower, work, sandwich)
                 both_features[:] = 0.0
                 frobenius = 0.0
                 for i in range(size):
@@ -143,9 +156,10 @@ if AVAILABLE:
         return 0
 
     @numba.njit(cache=True, fastmath=True, boundscheck=False)
-    def step_12x12(model, covariance, repeats):  # pragma: no cover - compiled
-        """``repeats`` x (inverse + sandwich) of one Hermitian matrix: the fixed cost per
-        iteration and bin, without the features or the grid."""
+    def step_12x12(model, root, repeats):  # pragma: no cover - compiled
+        """``repeats`` x (inverse + sandwich) of one Hermitian matrix, ``root`` the lower
+        Cholesky factor of the sample covariance: the fixed cost per iteration and bin,
+        without the features or the grid."""
         size = model.shape[0]
         inverse = np.empty((size, size), np.complex128)
         work = np.empty((size, size), np.complex128)
@@ -153,22 +167,20 @@ if AVAILABLE:
         total = 0.0
         for _ in range(repeats):
             _hermitian_inverse(model, inverse, work)
-            for i in range(size):
-                for j in range(size):
-                    work[i, j] = 0.0
-                for k in range(size):
-                    factor = inverse[i, k]
-                    for j in range(size):
-                        work[i, j] += factor * covariance[k, j]
-            for i in range(size):
-                for j in range(i, size):
-                    sandwich[i, j] = 0.0
-                for k in range(size):
-                    factor = work[i, k]
-                    for j in range(i, size):
-                        sandwich[i, j] += factor * inverse[k, j]
+            _sandwich(inverse, root, True, work, sandwich)
             total += sandwich[0, 0].real
         return total
+
+
+def covariance_roots(covariances: np.ndarray) -> tuple[np.ndarray, bool]:
+    """``S`` with ``S S^H = R^`` per bin, complex128: lower Cholesky factors (True), or, for a
+    singular covariance, ``V sqrt(max(lambda, 0))`` from the eigendecomposition (False)."""
+    covariances = covariances.astype(np.complex128)
+    try:
+        return np.linalg.cholesky(covariances), True
+    except np.linalg.LinAlgError:
+        eigenvalues, vectors = np.linalg.eigh(covariances)
+        return vectors * np.sqrt(np.maximum(eigenvalues, 0.0))[:, None, :], False
 
 
 class CompiledSamv2:
@@ -205,8 +217,9 @@ class CompiledSamv2:
             grids[:, 0, :][np.broadcast_to(~problem.valid, (len(grids), grids.shape[-1]))] = 1.0
         channel_power = problem.channel_power.astype(np.float64)
         noise = channel_power.copy()
+        roots, lower = covariance_roots(covariances)
         status = _samv2_bins(
-            covariances.astype(np.complex128), np.ascontiguousarray(grids, np.float32), power,
+            roots, lower, np.ascontiguousarray(grids, np.float32), power,
             noise, int(estimator.iterations if iterations is None else iterations),
             estimator._relaxation(problem.covariances).astype(np.float32),
             estimator.noise_floor * channel_power, (2.0 * channel_power).astype(np.float32),
