@@ -227,7 +227,7 @@ def run(context: BenchContext) -> Section:
             f'Compiled vs numpy on the dense lattice: max |p_compiled - p_numpy| / max p = '
             f'{deviation:.2g} (float32 products in another order and the sandwich through '
             'chol(R^): the same updates in other roundings, which 20 squared-ratio steps '
-            f'amplify), same strongest cell: '
+            'amplify), same strongest cell: '
             f'{same_peak}. At equal accuracy rather than equal iterations (the dense lattice '
             f'needs ~{4 * estimator.iterations} iterations to resolve the Table 2 pair as often '
             'as the adaptive grid does in 20: "Same accuracy" under Imaging), compiled dense / '
