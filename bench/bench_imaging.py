@@ -268,11 +268,11 @@ def dense_vs_adaptive_section(context: BenchContext) -> tuple[str, dict[str, Any
              f'{len(seeds)} seeds; resolved as in "Table 2 over seeds"):\n\n'
              + markdown_table(['grid', 'fine iterations', 'resolved', 'ms per bin',
                                'time / adaptive'], accuracy_rows))
-    body += ('\n\nWhy the ratio stays below the point-iteration count: an adaptive '
-             'iteration costs a fixed ~17 numpy calls (~20 us) whatever its few hundred points, '
-             'and per bin a 12 x 12 double-precision inverse (~5 us, LAPACK) and two '
-             'memory-bound per-bin GEMMs, where the dense grid streams one shared dictionary '
-             'through full-rate GEMMs; docs/imaging.md has the profile.')
+    body += ('\n\nWhy the ratio stays below the point-iteration count: every SAMV iteration '
+             'pays a fixed cost whatever its grid (the 12 x 12 model covariance, inverse and '
+             'sandwich; in numpy also ~17 calls), which the few hundred adaptive points do not '
+             'amortise; "Adaptive vs dense grid: cost model" measures it, with the iteration '
+             'compiled too, and the ratio it allows; docs/imaging.md has the profile.')
     matched = [row for row in accuracy_rows[1:] if row[2] >= adaptive_hits]
     figures_extra = {'imaging.dense_equal_accuracy_ratio': round(matched[0][4], 2)} \
         if matched else {}

@@ -375,7 +375,9 @@ ROWS = [
         'about 1 s per frame', 'imaging.dense_speedup',
         lambda f: f'{f["imaging.dense_speedup"]:.1f}x (dense {f["imaging.dense_ms"]:.1f} ms, '
                   f'adaptive {f["imaging.adaptive_ms"]:.2f} ms)',
-        'Table 2 frame, same estimator and iterations, dense = whole fine lattice'),
+        'Table 2 frame, same estimator and iterations, dense = whole fine lattice; compiled '
+        'SAMV and the ceiling any implementation reaches: "Adaptive vs dense grid: cost '
+        'model"'),
     Row('Whole imaging pipeline per frame', '58 ms of power estimation alone (MATLAB)',
         'imaging.imaging_latency_ms', lambda f: f'{f["imaging.imaging_latency_ms"]:.2f} ms',
         'Table 2 frame: range FFT, CFAR, Doppler, coarse + fine SAMV-2, points'),
