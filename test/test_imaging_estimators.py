@@ -8,7 +8,13 @@ import pytest
 from fmcw_radar.core.array_geometry import steering_vectors
 from fmcw_radar.core.config import load_radar_config
 from fmcw_radar.core.imaging import AngleGrid, ImagingParams, make_estimator
-from fmcw_radar.core.imaging.estimators import ESTIMATOR_NAMES, Music, Samv, mdl_source_count
+from fmcw_radar.core.imaging.estimators import (
+    ESTIMATOR_NAMES,
+    Iaa,
+    Music,
+    Samv,
+    mdl_source_count,
+)
 from fmcw_radar.core.imaging.estimators.features import hermitian_features
 from fmcw_radar.core.imaging.steering import dictionary
 
@@ -131,6 +137,70 @@ def test_samv_powers_and_noise_are_consistent(config, lattice, variant) -> None:
         row, col = np.unravel_index(np.argmax(power), power.shape)
         around = power[max(row - 4, 0):row + 5, col - 2:col + 3].sum()
         assert around == pytest.approx(100.0, rel=0.25)
+
+
+def textbook_iterations(covariance_matrix, steering, iterations, update, diagonal):
+    """SAMV / IAA the way REFERENCE C writes them, in complex128 with explicit steering
+    vectors (``G = R^-1 A``, ``num = sum conj(G) (R^ G)``, ``den = sum conj(A) G``): the
+    reference the feature-space estimators must reproduce. Starts from the periodogram and
+    ``diagonal`` (the diagonal term of the first model covariance);
+    ``update(p, num, den, inverse)`` returns the new powers and the next diagonal term."""
+    sample = covariance_matrix.astype(np.complex128)
+    columns = steering.astype(np.complex128).T  # (L, G)
+    size = len(sample)
+    norms2 = np.sum(np.abs(columns) ** 2, axis=0)
+    power = np.real(np.sum(columns.conj() * (sample @ columns), axis=0)) / norms2 ** 2
+    for _ in range(iterations):
+        inverse = np.linalg.inv((columns * power) @ columns.conj().T + diagonal * np.eye(size))
+        whitened = inverse @ columns
+        numerator = np.real(np.sum(whitened.conj() * (sample @ whitened), axis=0))
+        denominator = np.real(np.sum(columns.conj() * whitened, axis=0))
+        power, diagonal = update(power, numerator, denominator, inverse)
+    return power, diagonal
+
+
+@pytest.fixture(scope='module')
+def two_source_problem(config):
+    azimuth, elevation = np.meshgrid(np.radians(np.linspace(-40, 40, 49)),
+                                     np.radians(np.linspace(-12, 12, 9)))
+    steering = dictionary(config, azimuth.ravel(), elevation.ravel())
+    r = covariance(snapshots(config, [-6.0, 5.0], [2.0, -3.0], snr_db=20.0, seed=4))
+    sample = r[0].astype(np.complex128)
+    return r, steering, sample, np.trace(sample).real / len(sample)
+
+
+@pytest.mark.parametrize('iterations', [1, 15])
+def test_samv2_matches_the_textbook_iteration(two_source_problem, iterations) -> None:
+    r, steering, sample, channel_power = two_source_problem
+    floor = 1e-4
+
+    def samv2(power, numerator, denominator, inverse):
+        power = np.clip(power * numerator / denominator, 0.0, 2 * channel_power)
+        sandwich = inverse @ sample @ inverse
+        noise = np.trace(sandwich).real / np.sum(np.abs(inverse) ** 2)
+        return power, max(noise, floor * channel_power)
+
+    reference, noise = textbook_iterations(sample, steering, iterations, samv2, channel_power)
+    result = Samv(2, iterations, noise_floor=floor, relaxation=1.0).estimate(r, steering)
+    assert np.max(np.abs(result.power[0] - reference)) <= 1e-3 * reference.max()
+    assert result.noise_power[0] == pytest.approx(noise, rel=1e-4)
+
+
+@pytest.mark.parametrize(('iterations', 'tolerance'), [(1, 3e-2), (15, 5e-3)])
+def test_iaa_matches_the_textbook_iteration(two_source_problem, iterations, tolerance) -> None:
+    r, steering, sample, channel_power = two_source_problem
+    loading = max(1e-6 * channel_power, np.linalg.eigvalsh(sample)[0])  # Iaa's documented term
+
+    def iaa(_power, numerator, denominator, _inverse):
+        return np.clip(numerator / denominator ** 2, 0.0, 2 * channel_power), loading
+
+    reference, _ = textbook_iterations(sample, steering, iterations, iaa, loading)
+    result = Iaa(iterations).estimate(r, steering)
+    error = np.max(np.abs(result.power[0] - reference)) / reference.max()
+    # float32 features: at the sources den = a^H R^-1 a cancels to ~1e-3 of its largest
+    # value, and p = num / den^2 carries the rounding as ~2 % after the first iteration (the
+    # periodogram's model is ill-conditioned, cond ~ 7e4), ~0.1 % once converged.
+    assert error <= tolerance, error
 
 
 def test_samv2_resolves_two_sources_that_capon_merges(config, lattice) -> None:
