@@ -135,7 +135,16 @@ def run(context: BenchContext) -> Section:
         f'(t({estimator.iterations} iterations) - t(set-up only)) / {estimator.iterations}, '
         f'medians of {repeat}, timed in turns), us:\n\n'
         + markdown_table(['grid points G'] + [f'{b} us / iteration' for b in backends], rows))
+    window_index, dense_index = sweep.index(fine_points), sweep.index(dense_points)
+    limits = {backend: per_iteration[backend][dense_index] / per_iteration[backend][window_index]
+              for backend in backends}
+    parts.append(
+        'One dense iteration against one fine-window iteration (the ratio\'s limit for any '
+        'iteration count, the coarse stage aside): '
+        + ', '.join(f'{backend} {limits[backend]:.1f}x' for backend in backends)
+        + f' for {dense_points / fine_points:.1f}x the points.')
     for backend in backends:
+        figures[f'grid_cost.{backend}_iteration_ratio'] = round(float(limits[backend]), 2)
         figures[f'grid_cost.{backend}_fixed_us'] = round(model[backend][0] * 1e6, 2)
         figures[f'grid_cost.{backend}_per_point_ns'] = round(model[backend][1] * 1e9, 3)
 
