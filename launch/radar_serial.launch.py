@@ -43,6 +43,9 @@ def generate_launch_description() -> LaunchDescription:
                               'Fast DDS) or best_effort (REP 2003 sensor data)'),
         DeclareLaunchArgument('frame_id', default_value='radar_link',
                               description='TF frame of the radar'),
+        DeclareLaunchArgument('frame_encoding', default_value='float32',
+                              description='published frame samples: float32, or int16 ADC '
+                              'counts (half the bytes; the front end must send int16)'),
         DeclareLaunchArgument('publish_tf', default_value='false',
                               description='publish the static transform base_link -> frame_id'),
         *[DeclareLaunchArgument(axis, default_value='0.0',
@@ -55,7 +58,8 @@ def generate_launch_description() -> LaunchDescription:
                                'port': LaunchConfiguration('port'),
                                'baud': LaunchConfiguration('baud'),
                                'config_file': LaunchConfiguration('radar_config'),
-                               'frame_id': frame_id}])
+                               'frame_id': frame_id,
+                               'encoding': LaunchConfiguration('frame_encoding')}])
     imaging = Node(package=PACKAGE, executable='imaging_node', name='imaging_node',
                    namespace=namespace, output='screen',
                    parameters=[LaunchConfiguration('imaging_params'), frames_qos])

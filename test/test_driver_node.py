@@ -243,3 +243,60 @@ def test_bag_driver_replays_a_recorded_bag(colcon_install: Path, processes: Proc
     assert radar_config_from_yaml(probe.configs[-1]) == config
     steps = np.diff(np.array([f[0] for f in probe.frames]) * 1e-9)
     assert np.all(steps > 0) and np.median(steps) == pytest.approx(0.025, abs=2e-3)
+
+
+def test_serial_driver_publishes_int16_counts(colcon_install: Path, processes: Processes,
+                                              probe: Probe, tmp_path: Path) -> None:
+    """``encoding: int16``: the emulator's int16 ADC counts go out as 16SC2, half the bytes."""
+    radar, scenario = tiny_scenario(tmp_path)
+    config = load_radar_config(radar)
+    link = tmp_path / 'radar0'
+    lib = colcon_install / 'lib' / 'fmcw_radar'
+    processes.start('emulator', [str(lib / 'fmcw-radar'), 'emulate', str(scenario),
+                                 '--port', 'pty', '--link', str(link), '--format', 'int16'])
+    processes.start('driver', [str(lib / 'driver_node'), '--ros-args',
+                               '-p', 'source:=serial', '-p', f'port:={link}',
+                               '-p', f'config_file:={radar}', '-p', 'encoding:=int16'])
+    assert probe.wait(lambda: len(probe.frames) >= 10, 30), processes.logs()
+    chirps, channels, samples = config.frame_shape
+    frames = list(probe.frames)
+    assert {(f[2], f[3], f[4]) for f in frames} == {(chirps * channels, samples, '16SC2')}
+    assert {f[5] for f in frames} == {chirps * channels * samples * 4}
+
+
+def test_int16_encoding_drops_only_the_frames_that_are_not_counts(
+        colcon_install: Path, processes: Processes, probe: Probe, tmp_path: Path) -> None:
+    from fmcw_radar.core.frame import RadarFrame
+    from fmcw_radar.core.io import BagWriter
+
+    radar, _ = tiny_scenario(tmp_path)
+    config = load_radar_config(radar)
+    rng = np.random.default_rng(9)
+    bag = tmp_path / 'mixed'
+    with BagWriter(bag) as writer:
+        writer.write_config(config, 1)
+        for index in range(4):
+            counts = np.round(100 * rng.standard_normal(config.frame_shape)) + 1j * index
+            if index == 2:  # not whole counts: dropped, its neighbours published
+                counts = counts + 0.5
+            writer.write_frame(RadarFrame(counts.astype(np.complex64), stamp_ns=10**9 + index,
+                                          sequence=index))
+    lib = colcon_install / 'lib' / 'fmcw_radar'
+    processes.start('driver', [str(lib / 'driver_node'), '--ros-args', '-p', 'source:=bag',
+                               '-p', f'bag:={bag}', '-p', 'loop:=false', '-p', 'frame_rate:=20.0',
+                               '-p', 'encoding:=int16'])
+    assert probe.wait(lambda: len(probe.frames) >= 3 and any(
+        int(d.get('dropped_total', 0)) == 1 for d in probe.diagnostics), 30), processes.logs()
+    time.sleep(0.5)
+    assert len(probe.frames) == 3
+    assert {f[4] for f in probe.frames} == {'16SC2'}
+    assert 'not published' in processes.logs() and 'int16' in processes.logs()
+
+
+def test_int16_encoding_is_refused_for_the_simulator(colcon_install: Path,
+                                                     processes: Processes) -> None:
+    lib = colcon_install / 'lib' / 'fmcw_radar'
+    process = processes.start('bad', [str(lib / 'driver_node'), '--ros-args',
+                                      '-p', 'encoding:=int16'])
+    assert process.wait(30) == 2, processes.logs()
+    assert 'encoding' in processes.logs() and 'simulator' in processes.logs()

@@ -8,8 +8,9 @@ Topics (relative, so that a namespace separates radars)::
                   bytes skipped, frames lost by counter gaps, reconnects, link state
 
 Parameters: the fields of :class:`fmcw_radar.core.device.settings.DriverSettings` (``source``,
-``port``, ``baud``, ``config_file``, ``scenario``, ``bag``, ``frame_rate``, ``frame_id``, reconnect
-backoff, ...), all read-only, plus ``qos.*`` (:mod:`fmcw_radar.nodes.qos`).
+``port``, ``baud``, ``config_file``, ``scenario``, ``bag``, ``frame_rate``, ``frame_id``,
+``encoding`` (float32 or int16 ADC counts), reconnect backoff, ...), all read-only, plus
+``qos.*`` (:mod:`fmcw_radar.nodes.qos`).
 
 Stamps: the serial source maps each frame's device timestamp (first chirp) to ROS time with
 the min-offset window of :class:`fmcw_radar.core.device.DeviceClock`; the simulator and bag
@@ -22,6 +23,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
+import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import Image
 from std_msgs.msg import String
@@ -126,12 +128,18 @@ class DriverNode(Node):
             logger.error(message)
 
     # ---- publishing (on the source thread) -------------------------------------------------
+    def _encoding(self, frame: RadarFrame) -> str | None:
+        """Image encoding of a frame: None (float32, by sample kind) or the int16 one."""
+        if self.settings.encoding == 'float32':
+            return None
+        return '16SC2' if np.iscomplexobj(frame.samples) else '16SC1'
+
     def _publish(self, frame: RadarFrame) -> None:
         started = time.monotonic()
         self.diagnostics.input_received()
         try:
             frame.check(self.config)
-            message = frame_to_image(frame, self.settings.frame_id)
+            message = frame_to_image(frame, self.settings.frame_id, self._encoding(frame))
         except FrameError as error:
             self.diagnostics.dropped()
             self.diagnostics.error()

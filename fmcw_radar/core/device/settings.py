@@ -37,6 +37,10 @@ class DriverSettings:
         "serial source (0: the configuration's frame period)", min=0.0, max=1000.0, unit='Hz'))
     frame_id: str = field(default='radar_link', metadata=spec(
         'frame_id of the published images (no leading slash)'))
+    encoding: Literal['float32', 'int16'] = field(default='float32', metadata=spec(
+        'published samples: float32 (32FC2 / 32FC1) or int16 ADC counts (16SC2 / 16SC1, half '
+        'the bytes; serial int16 formats and int16 bags only: a frame that is not whole '
+        'counts is dropped and counted)'))
     read_size: int = field(default=1 << 16, metadata=spec(
         'serial source: most bytes per read', min=64, max=1 << 24, unit='bytes'))
     read_timeout_s: float = field(default=0.01, metadata=spec(
@@ -65,5 +69,9 @@ class DriverSettings:
                               f'>= reconnect_initial_s ({self.reconnect_initial_s})')
         if self.frame_id.startswith('/') or not self.frame_id:
             raise ConfigError(f'{key}frame_id', self.frame_id, 'a non-empty id without a leading /')
+        if self.encoding == 'int16' and self.source == 'simulator':
+            raise ConfigError(f'{key}encoding', self.encoding,
+                              'float32 with the simulator source (its samples are not ADC '
+                              'counts)')
         if self.source == 'bag' and not self.bag:
             raise ConfigError(f'{key}bag', self.bag, 'the bag directory (source is bag)')
