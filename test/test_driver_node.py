@@ -147,19 +147,37 @@ def tiny_scenario(folder: Path) -> tuple[Path, Path]:
     return radar, scenario
 
 
+def start_serial(processes: Processes, lib: Path, scenario: Path, radar: Path, link: Path,
+                 emulator_args: list[str], driver_args: list[str]) -> None:
+    """The device emulator on a pty at ``link`` and driver_node reading it."""
+    processes.start('emulator', [str(lib / 'fmcw-radar'), 'emulate', str(scenario),
+                                 '--port', 'pty', '--link', str(link), *emulator_args])
+    processes.start('driver', [str(lib / 'driver_node'), '--ros-args',
+                               '-p', 'source:=serial', '-p', f'port:={link}',
+                               '-p', f'config_file:={radar}', *driver_args])
+
+
+def write_bag(bag: Path, config, frames: list[np.ndarray]) -> None:
+    """A raw-frame bag with the configuration and these frames (stamps 1 ns apart)."""
+    from fmcw_radar.core.frame import RadarFrame
+    from fmcw_radar.core.io import BagWriter
+
+    with BagWriter(bag) as writer:
+        writer.write_config(config, 1)
+        for index, samples in enumerate(frames):
+            writer.write_frame(RadarFrame(samples.astype(np.complex64), stamp_ns=10**9 + index,
+                                          sequence=index))
+
+
 def test_serial_driver_recovers_after_unplug(colcon_install: Path, processes: Processes,
                                              probe: Probe, tmp_path: Path) -> None:
     radar, scenario = tiny_scenario(tmp_path)
     config = load_radar_config(radar)
     link = tmp_path / 'radar0'
     lib = colcon_install / 'lib' / 'fmcw_radar'
-    processes.start('emulator', [str(lib / 'fmcw-radar'), 'emulate', str(scenario),
-                                 '--port', 'pty', '--link', str(link),
-                                 '--faults', 'disconnect_every_s=5,disconnect_s=1'])
-    processes.start('driver', [str(lib / 'driver_node'), '--ros-args',
-                               '-p', 'source:=serial', '-p', f'port:={link}',
-                               '-p', f'config_file:={radar}',
-                               '-p', 'reconnect_initial_s:=0.05', '-p', 'reconnect_max_s:=0.2'])
+    start_serial(processes, lib, scenario, radar, link,
+                 ['--faults', 'disconnect_every_s=5,disconnect_s=1'],
+                 ['-p', 'reconnect_initial_s:=0.05', '-p', 'reconnect_max_s:=0.2'])
     assert probe.wait(lambda: len(probe.frames) >= 20, 30), processes.logs()
     # Unplug at 5 s of emulator uptime for 1 s; wait for the stream to come back.
     assert probe.wait(lambda: any(np.diff([f[1] for f in probe.frames]) > 0.7)
@@ -223,19 +241,12 @@ def test_bad_parameters_exit_with_status_2(colcon_install: Path, processes: Proc
 
 def test_bag_driver_replays_a_recorded_bag(colcon_install: Path, processes: Processes,
                                            probe: Probe, tmp_path: Path) -> None:
-    from fmcw_radar.core.frame import RadarFrame
-    from fmcw_radar.core.io import BagWriter
-
     radar, _ = tiny_scenario(tmp_path)
     config = load_radar_config(radar)
     rng = np.random.default_rng(8)
     bag = tmp_path / 'recorded'
-    with BagWriter(bag) as writer:
-        writer.write_config(config, 1)
-        for index in range(5):
-            samples = (rng.standard_normal(config.frame_shape)
-                       + 1j * index).astype(np.complex64)
-            writer.write_frame(RadarFrame(samples, stamp_ns=10**9 + index, sequence=index))
+    write_bag(bag, config, [rng.standard_normal(config.frame_shape) + 1j * index
+                            for index in range(5)])
     lib = colcon_install / 'lib' / 'fmcw_radar'
     processes.start('driver', [str(lib / 'driver_node'), '--ros-args', '-p', 'source:=bag',
                                '-p', f'bag:={bag}', '-p', 'frame_rate:=40.0'])
@@ -252,11 +263,8 @@ def test_serial_driver_publishes_int16_counts(colcon_install: Path, processes: P
     config = load_radar_config(radar)
     link = tmp_path / 'radar0'
     lib = colcon_install / 'lib' / 'fmcw_radar'
-    processes.start('emulator', [str(lib / 'fmcw-radar'), 'emulate', str(scenario),
-                                 '--port', 'pty', '--link', str(link), '--format', 'int16'])
-    processes.start('driver', [str(lib / 'driver_node'), '--ros-args',
-                               '-p', 'source:=serial', '-p', f'port:={link}',
-                               '-p', f'config_file:={radar}', '-p', 'encoding:=int16'])
+    start_serial(processes, lib, scenario, radar, link, ['--format', 'int16'],
+                 ['-p', 'encoding:=int16'])
     assert probe.wait(lambda: len(probe.frames) >= 10, 30), processes.logs()
     chirps, channels, samples = config.frame_shape
     frames = list(probe.frames)
@@ -266,21 +274,14 @@ def test_serial_driver_publishes_int16_counts(colcon_install: Path, processes: P
 
 def test_int16_encoding_drops_only_the_frames_that_are_not_counts(
         colcon_install: Path, processes: Processes, probe: Probe, tmp_path: Path) -> None:
-    from fmcw_radar.core.frame import RadarFrame
-    from fmcw_radar.core.io import BagWriter
-
     radar, _ = tiny_scenario(tmp_path)
     config = load_radar_config(radar)
     rng = np.random.default_rng(9)
+    counts = [np.round(100 * rng.standard_normal(config.frame_shape)) + 1j * index
+              for index in range(4)]
+    counts[2] = counts[2] + 0.5  # not whole counts: dropped, its neighbours published
     bag = tmp_path / 'mixed'
-    with BagWriter(bag) as writer:
-        writer.write_config(config, 1)
-        for index in range(4):
-            counts = np.round(100 * rng.standard_normal(config.frame_shape)) + 1j * index
-            if index == 2:  # not whole counts: dropped, its neighbours published
-                counts = counts + 0.5
-            writer.write_frame(RadarFrame(counts.astype(np.complex64), stamp_ns=10**9 + index,
-                                          sequence=index))
+    write_bag(bag, config, counts)
     lib = colcon_install / 'lib' / 'fmcw_radar'
     processes.start('driver', [str(lib / 'driver_node'), '--ros-args', '-p', 'source:=bag',
                                '-p', f'bag:={bag}', '-p', 'loop:=false', '-p', 'frame_rate:=20.0',
