@@ -147,14 +147,19 @@ def tiny_scenario(folder: Path) -> tuple[Path, Path]:
     return radar, scenario
 
 
-def start_serial(processes: Processes, lib: Path, scenario: Path, radar: Path, link: Path,
-                 emulator_args: list[str], driver_args: list[str]) -> None:
-    """The device emulator on a pty at ``link`` and driver_node reading it."""
+def start_serial(processes: Processes, colcon_install: Path, folder: Path,
+                 emulator_args: list[str], driver_args: list[str]):
+    """The device emulator (tiny scenario) on a pty and driver_node reading it; returns the
+    radar configuration."""
+    radar, scenario = tiny_scenario(folder)
+    link = folder / 'radar0'
+    lib = colcon_install / 'lib' / 'fmcw_radar'
     processes.start('emulator', [str(lib / 'fmcw-radar'), 'emulate', str(scenario),
                                  '--port', 'pty', '--link', str(link), *emulator_args])
     processes.start('driver', [str(lib / 'driver_node'), '--ros-args',
                                '-p', 'source:=serial', '-p', f'port:={link}',
                                '-p', f'config_file:={radar}', *driver_args])
+    return load_radar_config(radar)
 
 
 def write_bag(bag: Path, config, frames: list[np.ndarray]) -> None:
@@ -171,13 +176,9 @@ def write_bag(bag: Path, config, frames: list[np.ndarray]) -> None:
 
 def test_serial_driver_recovers_after_unplug(colcon_install: Path, processes: Processes,
                                              probe: Probe, tmp_path: Path) -> None:
-    radar, scenario = tiny_scenario(tmp_path)
-    config = load_radar_config(radar)
-    link = tmp_path / 'radar0'
-    lib = colcon_install / 'lib' / 'fmcw_radar'
-    start_serial(processes, lib, scenario, radar, link,
-                 ['--faults', 'disconnect_every_s=5,disconnect_s=1'],
-                 ['-p', 'reconnect_initial_s:=0.05', '-p', 'reconnect_max_s:=0.2'])
+    config = start_serial(processes, colcon_install, tmp_path,
+                          ['--faults', 'disconnect_every_s=5,disconnect_s=1'],
+                          ['-p', 'reconnect_initial_s:=0.05', '-p', 'reconnect_max_s:=0.2'])
     assert probe.wait(lambda: len(probe.frames) >= 20, 30), processes.logs()
     # Unplug at 5 s of emulator uptime for 1 s; wait for the stream to come back.
     assert probe.wait(lambda: any(np.diff([f[1] for f in probe.frames]) > 0.7)
@@ -259,12 +260,8 @@ def test_bag_driver_replays_a_recorded_bag(colcon_install: Path, processes: Proc
 def test_serial_driver_publishes_int16_counts(colcon_install: Path, processes: Processes,
                                               probe: Probe, tmp_path: Path) -> None:
     """``encoding: int16``: the emulator's int16 ADC counts go out as 16SC2, half the bytes."""
-    radar, scenario = tiny_scenario(tmp_path)
-    config = load_radar_config(radar)
-    link = tmp_path / 'radar0'
-    lib = colcon_install / 'lib' / 'fmcw_radar'
-    start_serial(processes, lib, scenario, radar, link, ['--format', 'int16'],
-                 ['-p', 'encoding:=int16'])
+    config = start_serial(processes, colcon_install, tmp_path, ['--format', 'int16'],
+                          ['-p', 'encoding:=int16'])
     assert probe.wait(lambda: len(probe.frames) >= 10, 30), processes.logs()
     chirps, channels, samples = config.frame_shape
     frames = list(probe.frames)
