@@ -91,6 +91,9 @@ def run(context: BenchContext) -> Section:
         'dense': (imager.fine_dictionary, imager.fine_features),
     }
     sweep = sorted({coarse_points, fine_points, 2000, 4000, dense_points})
+    # The pipeline's own grids at their sizes, the lattice's first G points in between.
+    grids[f'G={coarse_points}'], grids[f'G={fine_points}'] = grids['coarse'], grids['window']
+    grids[f'G={dense_points}'] = grids['dense']
     for points in sweep:
         grids.setdefault(f'G={points}', (imager.fine_dictionary[:points],
                                         np.ascontiguousarray(imager.fine_features[:, :points])))
@@ -133,7 +136,10 @@ def run(context: BenchContext) -> Section:
     parts.append(
         f'One SAMV-2 iteration against the grid size (Table 2 covariance, one bin; '
         f'(t({estimator.iterations} iterations) - t(set-up only)) / {estimator.iterations}, '
-        f'medians of {repeat}, timed in turns), us:\n\n'
+        f'medians of {repeat}, timed in turns; G = {coarse_points}, {fine_points} and '
+        f'{dense_points} are the coarse grid, the joint fine window and the lattice, the '
+        'others the lattice\'s first G points; a sub-grid far from the sources would be '
+        'slower: SAMV-2 drives its powers into float32 subnormals), us:\n\n'
         + markdown_table(['grid points G'] + [f'{b} us / iteration' for b in backends], rows))
     window_index, dense_index = sweep.index(fine_points), sweep.index(dense_points)
     limits = {backend: per_iteration[backend][dense_index] / per_iteration[backend][window_index]
