@@ -267,3 +267,14 @@ def test_emulate_command_streams_frames(tmp_path: Path, capsys: pytest.CaptureFi
     assert out.startswith('pty /dev/') and f'link {link}' in out
     assert 'sent 3 frames' in out
     assert not link.exists()      # removed when the emulator ends
+
+
+def test_driver_settings_refuse_int16_for_the_simulator() -> None:
+    from fmcw_radar.core.config.schema import build
+    from fmcw_radar.core.device.settings import DriverSettings
+
+    assert build(DriverSettings, {'source': 'serial', 'encoding': 'int16'}).encoding == 'int16'
+    with pytest.raises(ConfigError, match='encoding.*int16.*simulator'):
+        build(DriverSettings, {'encoding': 'int16'})
+    with pytest.raises(ConfigError, match='encoding'):
+        build(DriverSettings, {'source': 'serial', 'encoding': 'int8'})
