@@ -207,3 +207,26 @@ def test_parameters_carry_descriptions_and_ranges(graph) -> None:
     assert fov.floating_point_range[0].to_value == 180.0 and 'deg' in fov.description
     assert 'samv2' in node.describe_parameter('imaging.estimator').description
     assert {name.removeprefix('imaging.') for name in node.params.specs} == set(fields)
+
+
+def test_a_linear_array_gives_azimuth_only_clouds_and_says_so(graph, simulated) -> None:
+    """1 TX x 4 RX (the preset firing TX1 only): elevation and z exactly 0, diagnostics
+    name the angles measured."""
+    config = small_60ghz_config()
+    config = dataclasses.replace(config, profile=dataclasses.replace(config.profile,
+                                                                     tx_order=(0,)))
+    scenario = Scenario(radar=config, num_frames=2, seed=4, noise=Noise(snr_db=25.0),
+                        targets=TARGETS)
+    simulator = Simulator(scenario, config)
+    frames = [restamped(simulator.frame(i), frame_stamp(i, config)) for i in range(2)]
+    namespace = unique_namespace('imaging_linear')
+    node = start_node(graph, namespace)
+    clouds = graph.collect(PointCloud2, f'{namespace}/points')
+    graph.publish_frames(namespace, config, frames, period_s=0.15)
+    wait_until(lambda: len(clouds) == 2, 15.0, 'two point clouds')
+    for message in clouds.snapshot():
+        points = cloud_to_points(message)
+        assert len(points) >= 2
+        assert np.all(points['elevation'] == 0.0) and np.all(points['z'] == 0.0)
+    values = {kv.key: kv.value for kv in node.diagnostics.status().values}
+    assert (values['angles'], values['array']) == ('azimuth', 'linear')

@@ -43,12 +43,19 @@ class ImagingNode(FrameConsumerNode[ImagingPipeline]):
         self.start()
 
     def create_processor(self, config: RadarConfig) -> ImagingPipeline:
-        return ImagingPipeline(config, self.params.value)
+        return self._built(config, self.params.value)
 
     def _on_params(self, params: ImagingParams) -> None:
         # Build now so that a setting the configuration cannot use is rejected with its reason.
-        self.replace_processor(lambda config: ImagingPipeline(config, params))
+        self.replace_processor(lambda config: self._built(config, params))
         self.get_logger().info('imaging parameters updated; applied from the next frame')
+
+    def _built(self, config: RadarConfig, params: ImagingParams) -> ImagingPipeline:
+        pipeline = ImagingPipeline(config, params)
+        # What the array measures: a linear one gives azimuth-only points (elevation 0).
+        self.diagnostics.set_value('angles', pipeline.angle_support.angles)
+        self.diagnostics.set_value('array', pipeline.angle_support.kind)
+        return pipeline
 
     def process_frame(self, processor: ImagingPipeline, frame: RadarFrame, frame_id: str) -> int:
         result = processor.process(frame.samples)

@@ -23,6 +23,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from fmcw_radar.core.array_geometry import angle_support
 from fmcw_radar.core.config import RadarConfig
 from fmcw_radar.core.imaging.cfar import Cfar, reduced_2d_cfar
 from fmcw_radar.core.imaging.estimators import Estimator, make_estimator
@@ -149,7 +150,9 @@ class AdaptiveGridImager:
                  estimator: Estimator | None = None) -> None:
         self.config = config
         self.params = params
-        self.grid = AngleGrid.from_params(params)
+        # The angles the virtual array can measure decide the grid (a linear array: 1D).
+        self.angle_support = angle_support(config.virtual_positions_m, config.wavelength_m)
+        self.grid = AngleGrid.from_params(params, self.angle_support)
         self.estimator = estimator if estimator is not None else make_estimator(
             params.estimator, iterations=params.iterations, noise_floor=params.noise_floor,
             loading=params.diagonal_loading, music_sources=params.music_sources,

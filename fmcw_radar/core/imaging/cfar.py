@@ -336,10 +336,15 @@ def reduced_2d_cfar(spectrum: np.ndarray, elevation_cfar: Cfar,
 
     CFAR over elevation in every azimuth column, then CFAR over azimuth along the rows that
     hold elevation detections; a cell is detected when it passes both. Computing the azimuth
-    pass on every row and intersecting is the same result without a gather.
+    pass on every row and intersecting is the same result without a gather. An axis of one
+    cell (an angle the array does not measure) has no training cells: its pass is skipped.
     """
-    return elevation_cfar.detect_small(spectrum, axis=-2) & azimuth_cfar.detect_small(
-        spectrum, axis=-1)
+    detected = np.ones(spectrum.shape, dtype=bool)
+    if spectrum.shape[-2] > 1:
+        detected &= elevation_cfar.detect_small(spectrum, axis=-2)
+    if spectrum.shape[-1] > 1:
+        detected &= azimuth_cfar.detect_small(spectrum, axis=-1)
+    return detected
 
 
 # ---- calibration of the log detector ----------------------------------------------------

@@ -142,6 +142,8 @@ class ImagingPipeline:
             self.bin_ranges_m <= max_range)
         self.range_cfar = self._range_cfar()
         self.imager = AdaptiveGridImager(config, params)
+        #: The angles this virtual array measures (a linear array: azimuth only, elevation 0).
+        self.angle_support = self.imager.angle_support
         self.slot_offsets_s = slot_offsets_s(config)
         self.doppler_fft_size = doppler_fft_size(config.chirps_per_frame,
                                                  params.doppler_fft_size)

@@ -14,6 +14,11 @@ refinement window of coarse cell ``i`` spans lattice points within ``k_zoom`` st
 centre (paper step 9: ``[theta_d - FOV/Q, theta_d + FOV/Q]`` in ``2 k_zoom`` steps), so the
 windows of neighbouring cells share lattice points and their union is one joint dictionary.
 Dictionaries are flattened elevation-major: index ``e * num_azimuth + a``.
+
+An angle the virtual array cannot measure (:func:`~fmcw_radar.core.array_geometry.angle_support`:
+no aperture along y for azimuth, along z for elevation) gets a single-point axis at 0 rad
+(:meth:`AxisGrid.fixed`): a linear array along y is imaged on a 1D azimuth grid, its points at
+elevation 0, with no 2D work.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ from functools import cached_property
 
 import numpy as np
 
-from fmcw_radar.core.array_geometry import steering_vectors
+from fmcw_radar.core.array_geometry import AngleSupport, steering_vectors
 from fmcw_radar.core.config import RadarConfig
 
 
@@ -34,6 +39,16 @@ class AxisGrid:
     fov_rad: float
     coarse_cells: int
     k_zoom: int
+
+    @classmethod
+    def fixed(cls) -> AxisGrid:
+        """An axis the array cannot measure: one point at 0 rad (coarse and fine)."""
+        return cls(0.0, 1, 1)
+
+    @property
+    def measured(self) -> bool:
+        """False for a :meth:`fixed` axis."""
+        return self.fov_rad > 0
 
     @property
     def coarse_step(self) -> float:
@@ -73,6 +88,8 @@ class AxisGrid:
 
     def nearest_fine(self, angle_rad: np.ndarray) -> np.ndarray:
         """Lattice index nearest to each angle (clipped to the lattice)."""
+        if not self.measured:
+            return np.zeros(np.shape(angle_rad), dtype=int)
         index = np.rint((np.asarray(angle_rad) - self.fine[0]) / self.fine_step).astype(int)
         return np.clip(index, 0, self.fine_count - 1)
 
@@ -85,11 +102,20 @@ class AngleGrid:
     elevation: AxisGrid
 
     @classmethod
-    def from_params(cls, params) -> AngleGrid:  # ImagingParams (import cycle avoided)
-        """Grid of an :class:`~fmcw_radar.core.imaging.params.ImagingParams`."""
-        return cls(AxisGrid(params.azimuth_fov_rad, params.coarse_azimuth_cells, params.k_zoom),
-                   AxisGrid(params.elevation_fov_rad, params.coarse_elevation_cells,
-                            params.k_zoom))
+    def from_params(cls, params,  # ImagingParams (import cycle avoided)
+                    support: AngleSupport | None = None) -> AngleGrid:
+        """Grid of an :class:`~fmcw_radar.core.imaging.params.ImagingParams`.
+
+        With ``support`` (the array's :class:`AngleSupport`), an angle it cannot measure
+        gets a fixed single-point axis at 0 rad; without, both axes are gridded.
+        """
+        azimuth = AxisGrid(params.azimuth_fov_rad, params.coarse_azimuth_cells, params.k_zoom)
+        elevation = AxisGrid(params.elevation_fov_rad, params.coarse_elevation_cells,
+                             params.k_zoom)
+        if support is not None:
+            azimuth = azimuth if support.azimuth else AxisGrid.fixed()
+            elevation = elevation if support.elevation else AxisGrid.fixed()
+        return cls(azimuth, elevation)
 
     @property
     def coarse_shape(self) -> tuple[int, int]:

@@ -475,6 +475,10 @@ class _Run:
         if options.image and self.config.num_virtual > 1:
             from fmcw_radar.core.imaging import ImagingParams, ImagingPipeline
             self.pipeline = ImagingPipeline(self.config, imaging_params or ImagingParams())
+            support = self.pipeline.angle_support
+            if support.kind != 'planar':
+                notes.append(f'imaging: a {support.kind} virtual array measures '
+                             f'{support.angles} only; the other angle of every point is 0')
         elif options.image:
             notes.append(f'imaging skipped: the configuration has {self.config.num_virtual} '
                          'virtual channel (needs more than one)')
