@@ -1,0 +1,438 @@
+"""State of one track on one channel, and how each frame's chirps advance it.
+
+Per frame (no Python loop over chirps or samples): append the chirps' DFT points, re-estimate
+the ellipse over a sliding window (:meth:`ChannelTrack.refit`: the previous fit is kept while
+it still describes the window, else a free Halir-Flusser fit once about a revolution is in the
+window, else the known-shape arc fit, each judged against the quality thresholds by
+:func:`judge`), read the new chirps' phases on it, continuous with the published ones
+(:meth:`ChannelTrack.extend_phase`), and move to the neighbouring bin when the object has
+(:meth:`ChannelTrack.shift_bin`, eq 22).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fmcw_radar.core.config.radar import RadarConfig
+from fmcw_radar.core.tracking.bin_selection import nearest_bin
+from fmcw_radar.core.tracking.ellipse import (
+    Ellipse,
+    EllipseFitError,
+    fit_ellipse,
+    fit_known_shape,
+    model_shape,
+)
+from fmcw_radar.core.tracking.output import TrackOutput, invalid_output
+from fmcw_radar.core.tracking.params import TrackingParams
+from fmcw_radar.core.tracking.phase import (
+    TWO_PI,
+    angular_coverage,
+    phase_to_displacement,
+    unwrap_from,
+    unwrap_history,
+    window_velocity,
+)
+from fmcw_radar.core.tracking.quality import TrackQuality, trajectory_quality
+
+#: Most chirps of history kept per track and channel (bounds memory for any configuration).
+MAX_HISTORY_CHIRPS = 1 << 16
+
+#: Most chirps before a new block whose published phases anchor a new fit (in practice the
+#: whole fit window: averaged over whole revolutions, a new fit's periodic error does not
+#: leak into the offset and accumulate from refit to refit).
+REFERENCE_CHIRPS = 1000
+
+#: A kept fit whose residual grew (``refit_residual_growth``) is replaced only by a new fit
+#: whose residual is this factor smaller.
+REFIT_MIN_GAIN = 1.1
+
+#: Share of the circle the fit window's phases must cover for a free fit (else: arc mode).
+FULL_COVERAGE_SHARE = 0.9
+
+#: Chirps a line is fitted to for the phase at the track's first chirp.
+ORIGIN_FIT_CHIRPS = 32
+
+#: Smallest arc sagitta over the noise of the arc's mean point for the arc-mode fit: about a
+#: 1 % error of the fitted radius (a circle through a noise blob, or through a short arc,
+#: has a poorly determined centre).
+ARC_SAGITTA_SNR = 100.0
+
+
+@dataclass(frozen=True)
+class TrackSettings:
+    """What every channel track of one tracker shares: configuration and derived constants.
+
+    Attributes
+    ----------
+    config : RadarConfig
+    params : TrackingParams
+    bins_per_m : float
+        Range bins per metre of range.
+    wavelength_m : float
+        Wavelength of the RF frequency at the DFT window's centroid (m).
+    history_s : float
+        Longest history a track keeps (s).
+    max_bin : int
+        One past the highest usable range bin.
+    reference_chirps : int
+        Most published chirps a new fit is aligned to.
+    """
+
+    config: RadarConfig
+    params: TrackingParams
+    bins_per_m: float
+    wavelength_m: float
+    history_s: float
+    max_bin: int
+    reference_chirps: int = REFERENCE_CHIRPS
+
+
+@dataclass
+class Fit:
+    """The ellipse in use for one bin, and what it was fitted to."""
+
+    ellipse: Ellipse
+    mode: str
+    span_rad: float
+    fractional_bin: float
+    offset_rad: float = 0.0          # published phase = ellipse phase - offset
+    residual: float = float('nan')   # quality on the current fit window (TrackQuality)
+    snr_db: float = float('nan')
+    made_residual: float = float('nan')  # residual when the fit was made (kept fits copy it)
+
+
+def judge(fit: Fit, z: np.ndarray, params: TrackingParams) -> str:
+    """Store the fit's quality on ``z``; the reason it fails the thresholds, or ''."""
+    fit.residual, fit.snr_db = trajectory_quality(fit.ellipse, z)
+    if fit.mode != 'kept':
+        fit.made_residual = fit.residual
+    if not fit.snr_db >= params.min_snr_db:
+        return f'trajectory SNR {fit.snr_db:.1f} dB below {params.min_snr_db:g} dB'
+    if not fit.residual <= params.max_ellipse_residual:
+        return (f'trajectory is not an ellipse: residual {fit.residual:.3f} above '
+                f'{params.max_ellipse_residual:g}')
+    return ''
+
+
+@dataclass
+class ChannelTrack:
+    """State of one track on one channel.
+
+    Attributes
+    ----------
+    settings : TrackSettings
+        Shared configuration of the tracker.
+    track_id, channel : int
+    bin : int
+        Range bin the phase is read at.
+    initial_range_m : float
+        Range at the track's first chirp (m).
+    times, points, phase : ndarray, shapes (H,), (H, 3), (H,)
+        Buffered history: chirp times (s), DFT points at bins ``bin - 1, bin, bin + 1``, and
+        the published, unwrapped phase (NaN where none was published).
+    """
+
+    settings: TrackSettings
+    track_id: int
+    channel: int
+    bin: int
+    initial_range_m: float
+    times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), complex))  # k-1, k, k+1
+    phase: np.ndarray = field(default_factory=lambda: np.zeros(0))     # published, unwrapped
+    phase_origin: float | None = None
+    fit: Fit | None = None
+    last_displacement: float = 0.0
+    bin_offset: int = 0              # tracked bin minus the object's nearest bin (eq 22)
+    origin_in_history: bool = True   # the track's first chirp is still buffered, same bin
+    had_free_fit: bool = False
+
+    @property
+    def params(self) -> TrackingParams:
+        return self.settings.params
+
+    def advance(self, times: np.ndarray, points: np.ndarray, saturation: float,
+                report_last: int) -> TrackOutput:
+        """Append chirps, refit, extend the phase; report the last ``report_last`` chirps.
+
+        Parameters
+        ----------
+        times : ndarray, shape (n,)
+            Chirp times (s).
+        points : ndarray of complex, shape (n, 3)
+            DFT values at bins ``bin - 1, bin, bin + 1``.
+        saturation : float
+            Share of this channel's samples at the ADC rails in the frame.
+        report_last : int
+            How many of the last chirps the output covers.
+        """
+        p = self.params
+        count = times.size
+        self.times = np.concatenate([self.times, times])
+        self.points = np.concatenate([self.points, points], axis=0)
+        self.phase = np.concatenate([self.phase, np.full(count, np.nan)])
+        self.trim()
+        new = slice(self.times.size - count, self.times.size)
+        fit, why = self.refit(count)
+        if fit is not None:
+            self.extend_phase(fit, count)
+            self.fit = fit
+        report = slice(self.times.size - report_last, self.times.size)
+        iq = self.points[report, 1]
+        report_times = self.times[report]
+        quality = TrackQuality(saturation_share=saturation, range_bin=self.bin,
+                               fit_mode=fit.mode if fit else 'none',
+                               span_rad=fit.span_rad if fit else 0.0)
+        if saturation > p.max_saturation_share:
+            return invalid_output(
+                self.track_id, self.channel, report_times,
+                f'ADC saturation: {saturation:.1%} of samples at the rails '
+                f'(max {p.max_saturation_share:.1%})', quality, iq)
+        if fit is None or self.phase_origin is None or not np.all(np.isfinite(
+                self.phase[new])):
+            return invalid_output(self.track_id, self.channel, report_times,
+                                  why or 'no ellipse yet', quality, iq)
+        residual, snr_db = fit.residual, fit.snr_db
+        quality = TrackQuality(residual, snr_db, saturation, fit.mode, fit.span_rad, self.bin)
+        displacement_all = phase_to_displacement(self.phase - self.phase_origin,
+                                                 self.settings.wavelength_m)
+        first = self.times.size - report_last
+        velocity, velocity_times = window_velocity(self.times, displacement_all,
+                                                   p.velocity_window_s, first,
+                                                   p.velocity_method)
+        displacement = displacement_all[first:]
+        self.last_displacement = float(displacement[-1])
+        ranges = self.initial_range_m + displacement
+        self.shift_bin()
+        return TrackOutput(self.track_id, self.channel, report_times, displacement,
+                           velocity, velocity_times, ranges, True, '', quality, iq,
+                           fit.ellipse)
+
+    def trim(self) -> None:
+        """Drop history older than the longest window (and beyond the chirp bound)."""
+        keep_from = int(np.searchsorted(self.times, self.times[-1] - self.settings.history_s))
+        keep_from = max(keep_from, self.times.size - MAX_HISTORY_CHIRPS)
+        if keep_from > 0:
+            if self.phase_origin is not None:
+                self.origin_in_history = False
+            self.times = self.times[keep_from:]
+            self.points = self.points[keep_from:]
+            self.phase = self.phase[keep_from:]
+
+    def fit_window(self) -> slice:
+        """Indices of the points the ellipse is fitted to."""
+        p = self.params
+        start = int(np.searchsorted(self.times, self.times[-1] - p.fit_window_s))
+        known = self.phase[start:]
+        finite = np.isfinite(known)
+        if np.any(finite):
+            last = known[finite][-1]
+            far = np.flatnonzero(finite & (np.abs(known - last) > p.fit_max_revolutions * TWO_PI))
+            if far.size:
+                start += int(far[-1]) + 1
+        return slice(start, self.times.size)
+
+    def fractional_bin(self) -> float:
+        """The object's present range in (fractional) bins."""
+        return float((self.initial_range_m + self.last_displacement) * self.settings.bins_per_m)
+
+    def refit(self, count: int) -> tuple[Fit | None, str]:
+        """The ellipse for the new chirps, and why there is none when there is none.
+
+        A fit over a revolution or more is kept while the object stays near where it was made
+        (A_k, B_k and the clutter centre unchanged) and it still describes the window: every
+        refit adds a little alignment noise. Otherwise a new fit is made (:meth:`new_fit`);
+        it replaces a kept fit only if it describes the window clearly better.
+        """
+        p = self.params
+        window = self.fit_window()
+        z = self.points[window, 1]
+        finite = np.isfinite(z)
+        z, times = z[finite], self.times[window][finite]
+        fractional = self.fractional_bin()
+        previous = self.fit
+        span = self.span(window, previous, count)
+        kept = None
+        mature = previous is not None and (previous.mode == 'kept' or previous.span_rad >=
+                                           p.full_fit_min_revolutions * TWO_PI)
+        if mature and abs(previous.fractional_bin - fractional) < p.refit_drift_bins:
+            candidate = Fit(previous.ellipse, 'kept', previous.span_rad,
+                            previous.fractional_bin, previous.offset_rad,
+                            made_residual=previous.made_residual)
+            if not judge(candidate, z, p):
+                if candidate.residual <= p.refit_residual_growth * previous.made_residual:
+                    return candidate, ''
+                kept = candidate
+        fit, reason = self.new_fit(z, times, span, fractional)
+        if kept is not None and (fit is None or
+                                 fit.residual * REFIT_MIN_GAIN > kept.residual):
+            # A new fit explains the trajectory no better (an extended target's spiral):
+            # keep the old one, judged from now on against its present residual.
+            kept.made_residual = kept.residual
+            return kept, ''
+        return fit, reason
+
+    def new_fit(self, z: np.ndarray, times: np.ndarray, span: float,
+                fractional: float) -> tuple[Fit | None, str]:
+        """A free fit when the window holds about a revolution, else the known-shape arc fit.
+
+        A candidate must pass the quality thresholds on the window's points, so a noise blob
+        or a distorted trajectory never becomes the reference of the phase.
+        """
+        p = self.params
+        config = self.settings.config
+        reason = ''
+        if span >= p.full_fit_min_revolutions * TWO_PI:
+            try:
+                fit = Fit(fit_ellipse(z, min_points=16), 'ellipse', span, fractional)
+                reason = judge(fit, z, p)
+                if not reason and fit.residual <= p.free_fit_max_residual:
+                    return fit, ''
+            except EllipseFitError as error:
+                reason = f'no ellipse: {error}'
+        shape = model_shape(fractional, self.bin, config.samples_per_chirp, p.window,
+                            config.complex_samples)
+        try:
+            ellipse = fit_known_shape(z, shape, min_points=8)
+        except EllipseFitError as error:
+            return None, reason or f'no ellipse: {error}'
+        phase = ellipse.phase(z)
+        arc = min(smoothed_span(unwrap_history(times, phase)), angular_coverage(phase))
+        fit = Fit(ellipse, 'arc', arc, fractional)
+        arc_reason = judge(fit, z, p)
+        # The arc must curve clearly above the noise, or its centre (and so every phase) is
+        # poorly determined: its sagitta (span^2 / 8 of the radius, for spans up to pi) must
+        # exceed the noise of the mean of its points ARC_SAGITTA_SNR times.
+        phase_noise = 10 ** (-fit.snr_db / 20) / np.sqrt(2) if np.isfinite(fit.snr_db) else 1.0
+        sagitta = min(fit.span_rad, np.pi) ** 2 / 8
+        sagitta_snr = sagitta / (phase_noise / np.sqrt(z.size))
+        if not arc_reason and (fit.span_rad < p.arc_min_span_rad or
+                               sagitta_snr < ARC_SAGITTA_SNR):
+            arc_reason = (f'motion too small to locate the ellipse: arc {fit.span_rad:.2f} rad, '
+                          f'sagitta {sagitta_snr:.0f} noise widths (need '
+                          f'{p.arc_min_span_rad:g} rad and {ARC_SAGITTA_SNR:g})')
+        if arc_reason:
+            return None, reason or arc_reason
+        return fit, ''
+
+    def span(self, window: slice, previous: Fit | None, count: int) -> float:
+        """Phase span of the fit window: published phases, and the new chirps read on
+        ``previous`` (when there is one)."""
+        known = self.phase[window]
+        old = known[:-count] if count < known.size else known[:0]
+        values = old
+        finite = np.flatnonzero(np.isfinite(self.phase[:-count]))
+        if previous is not None and finite.size:
+            steps, rate = self.predictor(int(finite[-1]), count)
+            new_phase = unwrap_from(
+                previous.ellipse.phase(self.points[-count:, 1]) - previous.offset_rad,
+                float(self.phase[finite[-1]]), steps, rate)
+            values = np.concatenate([old, new_phase])
+        values = values[np.isfinite(values)]
+        if values.size < 2:
+            return 0.0
+        span = float(np.ptp(values))
+        coverage = angular_coverage(values)
+        # Many revolutions that keep showing one arc (strobed by the frame rate) are an arc.
+        return span if coverage >= FULL_COVERAGE_SHARE * TWO_PI else coverage
+
+    def extend_phase(self, fit: Fit, count: int) -> None:
+        """Phases of the new chirps on ``fit``, continuous with the published ones."""
+        history = self.phase[:-count]
+        reference = np.flatnonzero(np.isfinite(history))[-self.settings.reference_chirps:]
+        z_new = self.points[-count:, 1]
+        first_free = fit.mode == 'ellipse' and not self.had_free_fit
+        if first_free:
+            self.had_free_fit = True
+        if reference.size == 0 or (first_free and self.origin_in_history):
+            # First ellipse, or the first free fit while the track's start is still buffered:
+            # read the whole history on it, so that the start-up (arc-mode) error does not
+            # persist in the displacement since the start.
+            z_all = self.points[:, 1]
+            finite = np.isfinite(z_all)
+            phase = np.full(z_all.size, np.nan)
+            phase[finite] = unwrap_history(self.times[finite], fit.ellipse.phase(z_all[finite]))
+            self.phase = phase
+            self.phase_origin = origin_phase(self.times[finite], phase[finite])
+            fit.offset_rad = 0.0
+            return
+        z_ref = self.points[reference, 1]
+        offset = np.angle(np.mean(np.exp(1j * (fit.ellipse.phase(z_ref) - history[reference]))))
+        fit.offset_rad = float(offset)
+        new = fit.ellipse.phase(z_new) - offset
+        last = int(reference[-1])
+        steps, rate = self.predictor(last, count)
+        self.phase[-count:] = unwrap_from(new, float(history[last]), steps, rate)
+
+    def predictor(self, last: int, count: int) -> tuple[np.ndarray, float]:
+        """Time steps of the new chirps (from the last published one) and the phase rate.
+
+        The rate is the least-squares slope of the published phase over the velocity window
+        before the new chirps: it predicts the phase across frame gaps, where the motion
+        between two chirps may exceed lambda / 4.
+        """
+        times = self.times
+        new_times = times[-count:]
+        steps = np.diff(new_times, prepend=times[last])
+        window = (times[:-count] >= times[last] - self.params.velocity_window_s) & \
+            np.isfinite(self.phase[:-count])
+        if np.count_nonzero(window) < 4:
+            return steps, 0.0
+        t = times[:-count][window]
+        t = t - t.mean()
+        spread = float(np.dot(t, t))
+        if not spread > 0:
+            return steps, 0.0
+        return steps, float(np.dot(t, self.phase[:-count][window]) / spread)
+
+    def shift_bin(self) -> None:
+        """Eq 22 with hysteresis: move to the neighbouring bin when the object has."""
+        fractional = self.fractional_bin() + self.bin_offset
+        if abs(fractional - self.bin) <= 0.5 + self.params.bin_hysteresis_bins:
+            return
+        new_bin = nearest_bin(fractional)
+        shift = new_bin - self.bin
+        if abs(shift) != 1 or not 1 <= new_bin < self.settings.max_bin:
+            return
+        # Columns are (k-1, k, k+1): shift them; the new far neighbour starts empty.
+        blank = np.full((self.points.shape[0], 1), np.nan + 0j)
+        if shift > 0:
+            self.points = np.concatenate([self.points[:, 1:], blank], axis=1)
+        else:
+            self.points = np.concatenate([blank, self.points[:, :-1]], axis=1)
+        self.bin = new_bin
+        self.origin_in_history = False
+        # The next frame fits the new bin's ellipse and aligns it to the published phases.
+        self.fit = None
+
+
+def origin_phase(times: np.ndarray, phase: np.ndarray) -> float:
+    """Phase at the first chirp from a line through the first ``ORIGIN_FIT_CHIRPS`` phases.
+
+    The displacement is counted from this value; a line fit instead of the first chirp alone
+    halves the noise the whole track inherits (the bias of a line under an acceleration ``a``
+    is ``a T^2 / 12`` over the fit's span ``T``: 14 um at 10 mm/s^2 over 32 chirps of 4 ms).
+    """
+    count = min(ORIGIN_FIT_CHIRPS, phase.size)
+    if count < 4:
+        return float(phase[0])
+    t = times[:count] - times[0]
+    if not np.ptp(t) > 0:
+        return float(np.mean(phase[:count]))
+    slope, intercept = np.polyfit(t, phase[:count], 1)
+    return float(intercept)
+
+
+def smoothed_span(phase: np.ndarray, width: int = 16) -> float:
+    """Peak-to-peak of a phase sequence after a running mean (noise does not widen it)."""
+    width = max(1, min(width, phase.size // 4))
+    if phase.size == 0:
+        return 0.0
+    sums = np.cumsum(np.concatenate([[0.0], phase]))
+    means = (sums[width:] - sums[:-width]) / width
+    return float(np.ptp(means))
+
+
+__all__ = ['ChannelTrack', 'Fit', 'TrackSettings', 'judge', 'origin_phase', 'smoothed_span']
