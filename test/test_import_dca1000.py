@@ -20,7 +20,8 @@ from fmcw_radar.core.io.importers import (
 )
 from fmcw_radar.core.simulation import Noise, Scenario, Simulator, Target
 
-# An IWR6843ISK profile as the mmWave demo runs it (TX1, TX3, TX2 in turn), made small.
+# An IWR6843ISK profile as the mmWave demo runs it (TX1, TX3, TX2 in turn), made small; its
+# adcbufCfg sample swap is 0 (I first, TI's documented meaning), so these frames are I0 I1 Q0 Q1.
 ISK_CFG = """\
 % IWR6843ISK, 3 TX x 4 RX, DCA1000 LVDS capture
 sensorStop
@@ -28,7 +29,7 @@ flushCfg
 dfeDataOutputMode 1
 channelCfg 15 7 0
 adcCfg 2 1
-adcbufCfg -1 0 1 1 1
+adcbufCfg -1 0 0 1 1
 profileCfg 0 60 100 7 40 0 0 70 1 64 5000 0 0 158
 chirpCfg 0 0 0 0 0 0 0 1
 chirpCfg 1 1 0 0 0 0 0 4
@@ -124,7 +125,7 @@ def test_documented_byte_layout_and_signed_counts(tmp_path: Path) -> None:
     # Our vectorised writer produces the same bytes as the reference.
     write_dca1000_capture(tmp_path / 'ours.bin', frames, config)
     assert (tmp_path / 'ours.bin').read_bytes() == capture.read_bytes()
-    swapped = load_dca1000_capture(capture, tmp_path / 'capture.cfg', iq_swap=True)
+    swapped = load_dca1000_capture(capture, tmp_path / 'capture.cfg', iq_order='qi')
     np.testing.assert_array_equal(swapped.frames[0].samples.real, frames[0].imag)
 
 
@@ -249,3 +250,106 @@ def test_command_line_errors(tmp_path: Path, capsys) -> None:
     assert main(['import', str(capture), '--format', 'dca1000', '--cfg',
                  str(tmp_path / 'bad.cfg'), '--out', str(tmp_path / 'b')]) == 2
     assert 'UTF-8' in capsys.readouterr().err
+
+
+# ---- I/Q order (adcbufCfg sample swap, --iq-order) ------------------------------------------
+def _peak_bin(samples: np.ndarray) -> int:
+    spectrum = np.abs(np.fft.fft(samples, axis=-1)).sum(axis=(0, 1))
+    return int(np.argmax(spectrum))
+
+
+def test_a_target_of_known_range_comes_out_there_in_both_iq_orders(tmp_path: Path) -> None:
+    config, _, _ = config_from_mmwave_cfg(ISK_CFG)
+    range_m = 1.5
+    scenario = Scenario(radar='iwr6843_60ghz', num_frames=1, seed=3, noise=Noise(snr_db=40.0),
+                        targets=(Target(range_m=range_m),))
+    samples = Simulator(scenario, config=config).frame(0).samples
+    scale = 2000.0 / np.abs(samples).max()
+    frames = (np.round(samples.real * scale) + 1j * np.round(samples.imag * scale)).astype(
+        np.complex64)[None]
+    n = config.samples_per_chirp
+    expected = round(range_m / config.range_resolution_m)
+    assert 3 <= expected < n // 2 - 3          # far from the mirror image at n - k
+    assert _peak_bin(frames[0]) == expected
+    for swap, q_first in ((0, False), (1, True)):
+        folder = tmp_path / f'swap{swap}'
+        folder.mkdir()
+        capture = folder / 'adc_data.bin'
+        write_dca1000_capture(capture, frames, config, iq_swap=q_first)
+        cfg = write_cfg(folder, cfg_text(adcbufCfg=f'-1 0 {swap} 1 1'))
+        auto = load_dca1000_capture(capture, cfg)
+        assert _peak_bin(auto.frames[0].samples) == expected, f'sampleSwap {swap}'
+        np.testing.assert_array_equal(auto.frames[0].samples, frames[0])
+        assert any(f'sampleSwap {swap}' in note for note in auto.notes)
+        # The wrong order conjugates the signal and mirrors the target to bin n - k.
+        wrong = load_dca1000_capture(capture, cfg, iq_order='iq' if q_first else 'qi')
+        assert _peak_bin(wrong.frames[0].samples) == n - expected
+        right = load_dca1000_capture(capture, cfg, iq_order='qi' if q_first else 'iq')
+        np.testing.assert_array_equal(right.frames[0].samples, frames[0])
+
+
+def test_iq_order_on_the_command_line(tmp_path: Path, capsys) -> None:
+    config, _, _ = config_from_mmwave_cfg(ISK_CFG)
+    counts = simulated_counts(config, num_frames=1)
+    capture = tmp_path / 'adc_data.bin'
+    write_dca1000_capture(capture, counts, config, iq_swap=True)
+    cfg = write_cfg(tmp_path)   # sampleSwap 0: auto would read I first
+    assert main(['import', str(capture), '--format', 'dca1000', '--cfg', str(cfg),
+                 '--iq-order', 'qi', '--out', str(tmp_path / 'bag')]) == 0
+    assert 'I/Q order: qi (set explicitly)' in capsys.readouterr().out
+    _, decoded = next(iter(read_frames(tmp_path / 'bag')))
+    np.testing.assert_array_equal(decoded.samples, counts[0])
+    with pytest.raises(SystemExit):
+        main(['import', str(capture), '--format', 'dca1000', '--cfg', str(cfg),
+              '--iq-order', 'swapped', '--out', str(tmp_path / 'other')])
+
+
+# ---- import checks (issue 13 section 5) -------------------------------------------------------
+def test_frame_count_of_frame_cfg_is_checked_against_the_file(tmp_path: Path, capsys) -> None:
+    config, _, _ = config_from_mmwave_cfg(ISK_CFG)
+    counts = simulated_counts(config, num_frames=4)
+    capture = tmp_path / 'adc_data.bin'
+    write_dca1000_capture(capture, counts, config)
+    # frameCfg asks for 4 frames of 16 loops; the file is 4 frames of 8 loops (= 2 of 16).
+    mismatched = write_cfg(tmp_path, cfg_text(frameCfg='0 2 16 4 50 1 0'))
+    recording = load_dca1000_capture(capture, mismatched)
+    assert recording.truncated is None and len(recording) == 2
+    assert len(recording.warnings) == 1
+    warning = recording.warnings[0]
+    assert 'frameCfg asks for 4 frames of 16 loops' in warning
+    assert 'would be exactly 4 frames of 8 loops' in warning
+    with pytest.raises(RecordingError, match='frameCfg asks for 4 frames'):
+        load_dca1000_capture(capture, mismatched, strict=True)
+    fewer = write_cfg(tmp_path, cfg_text(frameCfg='0 2 8 10 50 1 0'))
+    warning = load_dca1000_capture(capture, fewer).warnings[0]
+    assert 'asks for 10 frames of 8 loops' in warning and '= 4 frames' in warning
+    assert 'would be exactly' not in warning
+    assert main(['import', str(capture), '--format', 'dca1000', '--cfg', str(fewer),
+                 '--out', str(tmp_path / 'bag')]) == 0
+    assert 'warning: frameCfg asks for 10 frames' in capsys.readouterr().err
+    assert main(['import', str(capture), '--format', 'dca1000', '--cfg', str(fewer),
+                 '--strict', '--out', str(tmp_path / 'strict')]) == 1
+    assert 'frameCfg asks for 10 frames' in capsys.readouterr().err
+    assert not (tmp_path / 'strict').exists()
+    exact = write_cfg(tmp_path, cfg_text(frameCfg='0 2 8 4 50 1 0'))
+    assert load_dca1000_capture(capture, exact, strict=True).warnings == []
+
+
+def test_notes_describe_only_the_antennas_that_exist() -> None:
+    one_tx = cfg_text(channelCfg='15 1 0', chirpCfg='', frameCfg='0 0 8 0 50 1 0') + \
+        'chirpCfg 0 0 0 0 0 0 0 1\n'
+    config, _, notes = config_from_mmwave_cfg(one_tx)
+    assert config.num_tx == 1
+    layout = next(note for note in notes if note.startswith('antennas:'))
+    assert 'one TX' in layout
+    assert 'apart' not in layout and 'y = b' not in layout    # no TX spacing with one TX
+    two_tx = cfg_text(channelCfg='15 3 0', chirpCfg='', frameCfg='0 1 8 0 50 1 0') + \
+        'chirpCfg 0 0 0 0 0 0 0 1\nchirpCfg 1 1 0 0 0 0 0 2\n'
+    layout = next(note for note in config_from_mmwave_cfg(two_tx)[2]
+                  if note.startswith('antennas:'))
+    assert 'TX bit b at y = b * 2 lambda' in layout
+    one_rx = cfg_text(channelCfg='1 1 0', chirpCfg='', frameCfg='0 0 8 0 50 1 0') + \
+        'chirpCfg 0 0 0 0 0 0 0 1\n'
+    layout = next(note for note in config_from_mmwave_cfg(one_rx)[2]
+                  if note.startswith('antennas:'))
+    assert 'one RX' in layout and 'lambda/2' not in layout

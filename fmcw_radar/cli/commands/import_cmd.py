@@ -6,7 +6,10 @@
   ``radar.npy`` and ``config.json``, or its parent), or its ``radar.npy``.
 
 A capture that ends inside a frame is imported with its complete frames and a warning naming
-the dropped bytes (``--strict`` refuses it: exit 1, no bag). Details: docs/recordings.md.
+the dropped bytes; a capture holding another number of frames than the ``.cfg``'s ``frameCfg``
+says gets a warning too (``--strict`` refuses both: exit 1, no bag). ``--iq-order`` (default
+``auto``: from ``adcbufCfg``'s sample-swap field) decides whether I or Q comes first.
+Details: docs/recordings.md.
 """
 
 from __future__ import annotations
@@ -39,23 +42,32 @@ def _start_ns(text: str | None) -> int | None:
 
 def _run(args: argparse.Namespace) -> int:
     start_ns = _start_ns(args.start_time)
+    if args.iq_swap:
+        if args.iq_order not in (None, 'qi'):
+            raise ConfigError('--iq-swap', True, f'not with --iq-order {args.iq_order}', SOURCE)
+        print('warning: --iq-swap is deprecated; use --iq-order qi', file=sys.stderr)
+        args.iq_order = 'qi'
     try:
         if args.format == 'dca1000':
             if args.cfg is None:
                 raise ConfigError('--cfg', None, 'the mmWave CLI .cfg of the capture '
                                   '(required with --format dca1000)', SOURCE)
             recording = load_dca1000_capture(args.file, args.cfg, start_ns=start_ns or 0,
-                                             iq_swap=args.iq_swap, strict=args.strict,
+                                             iq_order=args.iq_order or 'auto',
+                                             strict=args.strict,
                                              load=False)  # streamed into the bag
         else:
-            if args.cfg is not None or args.iq_swap:
-                raise ConfigError('--cfg' if args.cfg is not None else '--iq-swap', True,
+            if args.cfg is not None or args.iq_order is not None:
+                raise ConfigError('--cfg' if args.cfg is not None else '--iq-order',
+                                  args.cfg or args.iq_order,
                                   'only with --format dca1000 (ifx reads config.json)', SOURCE)
             recording = import_ifx_recording(args.file, start_ns=start_ns)
             if recording.truncated and args.strict:
                 raise RecordingError(recording.truncated)
         if recording.truncated:
             print(f'warning: {recording.truncated}', file=sys.stderr)
+        for warning in recording.warnings:
+            print(f'warning: {warning}', file=sys.stderr)
         path = write_recording_bag(recording, args.out, storage=args.storage,
                                    frame_id=args.frame_id)
     except RecordingError as error:
@@ -98,10 +110,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument('--start-time', metavar='SECONDS',
                         help='stamp of frame 0, Unix seconds (default: ifx meta.json '
                              'date_captured, else 0)')
+    parser.add_argument('--iq-order', choices=['auto', 'iq', 'qi'], default=None,
+                        help='dca1000: I0 I1 Q0 Q1 (iq) or Q0 Q1 I0 I1 (qi); default auto: '
+                             "from adcbufCfg's sample-swap field (0: I first)")
     parser.add_argument('--iq-swap', action='store_true',
-                        help='dca1000 words are Q0 Q1 I0 I1 instead of I0 I1 Q0 Q1')
+                        help='deprecated: --iq-order qi')
     parser.add_argument('--strict', action='store_true',
-                        help='refuse a capture that ends inside a frame (default: keep the '
-                             'complete frames and warn)')
+                        help='refuse a capture that ends inside a frame or holds another frame '
+                             'count than frameCfg (default: warn; a truncated capture keeps '
+                             'its complete frames)')
     parser.add_argument('--quiet', action='store_true', help='print nothing on success')
     parser.set_defaults(func=_run)

@@ -40,6 +40,9 @@ class Recording:
         over its ``num_frames`` frames, read from the file in batches.
     num_frames : int
         Number of complete frames (``len(frames)`` when loaded).
+    warnings : list of str
+        Inconsistencies between the file and its configuration that did not stop the import
+        (e.g. another frame count than the configuration says); ``strict`` makes them errors.
     """
 
     config: RadarConfig
@@ -50,6 +53,7 @@ class Recording:
     notes: list[str] = field(default_factory=list)
     stream: Callable[[], Iterator[RadarFrame]] | None = None
     num_frames: int = -1
+    warnings: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if self.num_frames < 0:
