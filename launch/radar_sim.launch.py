@@ -1,7 +1,7 @@
 """Full radar pipeline on the simulator: driver_node -> imaging_node + tracking_node.
 
     ros2 launch fmcw_radar radar_sim.launch.py namespace:=radar_front \
-        scenario:=demo_two_movers_60ghz imaging_params:=/path/imaging.yaml
+        scenario:=demo_room_60ghz imaging_params:=/path/imaging.yaml
 
 Every node runs in ``namespace`` (relative topics: <namespace>/frames, /config, /points,
 /displacement, ...); launch it twice with two namespaces for two radars. With
@@ -28,7 +28,7 @@ def generate_launch_description() -> LaunchDescription:
     arguments = [
         DeclareLaunchArgument('namespace', default_value='radar',
                               description='namespace of the three nodes and their topics'),
-        DeclareLaunchArgument('scenario', default_value='demo_two_movers_60ghz',
+        DeclareLaunchArgument('scenario', default_value='demo_room_60ghz',
                               description='simulator scenario (name in config/scenarios or file)'),
         DeclareLaunchArgument('imaging_params',
                               default_value=PathJoinSubstitution([config, 'imaging.yaml']),

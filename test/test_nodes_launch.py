@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from conftest import REPO_ROOT
 
-from fmcw_radar.core.device.settings import DriverSettings
+from fmcw_radar.core.device.settings import DEFAULT_SCENARIO, DriverSettings
 
 LAUNCH = REPO_ROOT / 'launch'
 REQUIRED = {
@@ -90,6 +90,9 @@ def test_default_scenario_exists() -> None:
                 for c in calls(tree, 'DeclareLaunchArgument')}
     scenario = declared['scenario']
     assert Path(REPO_ROOT / 'config' / 'scenarios' / f'{scenario}.yaml').is_file()
+    # The launch file and a plain `ros2 run fmcw_radar driver_node` stream the same scene
+    # (the one that tracks: test_default_scenario.py).
+    assert scenario == DriverSettings().scenario == DEFAULT_SCENARIO
 
 
 def test_every_launch_file_is_checked() -> None:

@@ -9,6 +9,10 @@ Topics (relative)::
     target_range           geometry_msgs/PointStamped      out  point.x: absolute range (m)
     track_<k>/displacement, track_<k>/velocity, track_<k>/target_range   (track k >= 1)
 
+The publishers of every track the parameters ask for (``len(tracking.initial_ranges_m)``
+tracks, else ``tracking.max_tracks``; at most 16) exist from start-up, so ``ros2 topic echo``
+finds them before the first valid sample; a parameter update asking for more tracks adds theirs.
+
 One message per output sample of the tracker (per chirp, or per output sample when the
 tracker decimates), stamped with that sample's acquisition time; ``max_output_rate_hz`` thins
 them for slow consumers. Samples of an invalid track output (too weak, saturated) are not
@@ -25,6 +29,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import threading
 from typing import Any
 
 import numpy as np
@@ -44,6 +49,10 @@ QUEUE_FRAMES = 20
 
 #: Most tracks given publishers (a bound: each track adds three topics).
 MAX_TRACKS = 16
+#: Keep-last history of the output topics until a frame says how many samples it carries: two
+#: frames of 128 chirps (the presets have 64 and 96). A frame with more samples recreates the
+#: publishers of its track with the depth it needs, before its first message on them.
+STARTUP_DEPTH = 256
 
 
 def track_topic(track_index: int, name: str) -> str:
@@ -75,7 +84,11 @@ class TrackingNode(FrameConsumerNode[Tracker]):
             self, 'max_output_rate_hz', 0.0,
             'most output samples per second and track (0: every sample)', low=0.0)
         self._track_publishers_by_index: dict[int, tuple[Publisher, Publisher, Publisher]] = {}
+        self._track_publisher_depth: dict[int, int] = {}
+        # Publishers are made by the worker (publishing) and by parameter updates.
+        self._publishers_lock = threading.Lock()
         self._next_sample_ns: dict[int, int] = {}
+        self._create_expected_publishers(self.params.value)
         self.start()
 
     def create_processor(self, config: RadarConfig) -> Tracker:
@@ -84,21 +97,37 @@ class TrackingNode(FrameConsumerNode[Tracker]):
     def _on_params(self, params: TrackingParams) -> None:
         self.replace_processor(lambda config: Tracker(config, params))
         self._next_sample_ns.clear()
+        self._create_expected_publishers(params)
         self.get_logger().info('tracking parameters updated; the tracker restarts at the next '
                                'frame')
 
+    def _create_expected_publishers(self, params: TrackingParams) -> None:
+        """Publishers of every track ``params`` ask for (before any sample exists)."""
+        tracks = len(params.initial_ranges_m) or params.max_tracks
+        for index in range(min(tracks, MAX_TRACKS)):
+            self._track_publishers(index, 0)
+
     def _track_publishers(self, index: int, samples_per_frame: int
                           ) -> tuple[Publisher, Publisher, Publisher]:
-        if index not in self._track_publishers_by_index:
-            # A frame's samples leave in one burst: the keep-last history holds two frames of
-            # them, so that a reliable subscriber loses none while it catches up.
+        # A frame's samples leave in one burst: the keep-last history holds two frames of
+        # them, so that a reliable subscriber loses none while it catches up.
+        depth = max(self.qos.publisher.depth, 2 * samples_per_frame, STARTUP_DEPTH)
+        with self._publishers_lock:
+            held = self._track_publishers_by_index.get(index)
+            if held is not None and self._track_publisher_depth[index] >= depth:
+                return held
+            if held is not None:
+                for publisher in held:
+                    self.destroy_publisher(publisher)
             qos = copy.copy(self.qos.publisher)
-            qos.depth = max(qos.depth, 2 * samples_per_frame)
-            self._track_publishers_by_index[index] = (
+            qos.depth = depth
+            made = (
                 self.create_publisher(Vector3Stamped, track_topic(index, 'displacement'), qos),
                 self.create_publisher(TwistStamped, track_topic(index, 'velocity'), qos),
                 self.create_publisher(PointStamped, track_topic(index, 'target_range'), qos))
-        return self._track_publishers_by_index[index]
+            self._track_publishers_by_index[index] = made
+            self._track_publisher_depth[index] = depth
+            return made
 
     def _selected(self, index: int, stamps_ns: np.ndarray) -> np.ndarray:
         """Indices of the samples to publish under ``max_output_rate_hz``."""

@@ -4,8 +4,9 @@ The ROS pipeline, as a robot runs it, for about ``--duration`` seconds:
 
 1. ``fmcw-radar record`` records ``/radar/*`` into ``DIR/recorded`` (MCAP);
 2. ``imaging_node`` and ``tracking_node`` start in namespace ``/radar``;
-3. ``driver_node`` (simulator source, a 60 GHz scenario with two moving targets, clutter and
-   coupling) publishes ``/radar/frames``, ``/radar/config`` and the ground truth;
+3. ``driver_node`` (simulator source, the default scenario ``demo_room_60ghz``: two people
+   walking, one seated and breathing, clutter and coupling) publishes ``/radar/frames``,
+   ``/radar/config`` and the ground truth;
 4. everything is stopped with SIGINT (then SIGTERM / SIGKILL if it hangs), recorder last, and
    the recorded bag is processed offline (``process --track --plot``) into ``DIR/processed``
    and the pictures ``DIR/plots/*.png``;
@@ -34,41 +35,11 @@ from pathlib import Path
 from typing import Any
 
 from fmcw_radar.core.config import ConfigError
+from fmcw_radar.core.device.settings import DEFAULT_SCENARIO
 
-#: The demo scene: a room seen by the 60 GHz TDM-MIMO preset. Two people walk (imaging shows
-#: them as moving points with their radial velocity) and one sits still and breathes (5 mm at
-#: 0.3 Hz: the tracker finds that bin on its own and follows the chest sub-millimetre); a wall,
-#: a table and antenna coupling are the static clutter. The walkers never cross the breathing
-#: person's range bin (a mover crossing a tracked bin disturbs any single-bin tracker).
-DEMO_SCENE = """\
-name: demo_room_60ghz
-description: Two people walking, one seated and breathing; wall, table, antenna coupling
-radar: iwr6843_60ghz
-duration_s: 600.0            # the driver streams until stopped
-seed: 7
-path_loss_reference_m: 1.0    # amplitudes at 1 m; amplitude ~ R^-2 (power ~ R^-4)
-noise:
-  snr_db: 40.0                # of an amplitude-1 target at 1 m
-targets:
-  - {name: walker_left, range_m: 6.0, azimuth_deg: 20.0, elevation_deg: 0.0,
-     velocity_mps: -0.3, amplitude: 4.0}
-  - {name: walker_right, range_m: 2.6, azimuth_deg: -15.0, elevation_deg: 5.0,
-     velocity_mps: 0.3, amplitude: 3.0}
-  - name: seated_breathing
-    range_m: 1.5
-    azimuth_deg: -2.0
-    elevation_deg: -5.0
-    amplitude: 2.0
-    vibration: {amplitude_m: 0.005, frequency_hz: 0.3}
-clutter:
-  - {range_m: 7.5, azimuth_deg: 0.0, elevation_deg: 0.0, amplitude: 10.0}    # back wall
-  - {range_m: 3.2, azimuth_deg: 35.0, elevation_deg: -10.0, amplitude: 2.0}  # table edge
-coupling:
-  leakage_amplitude: 0.5
-  leakage_range_m: 0.04
-  dc_offset: [0.05, -0.02]
-"""
-SCENARIO = 'demo_room_60ghz'
+#: The demo scene is the default scenario of driver_node and radar_sim.launch.py
+#: (config/scenarios/demo_room_60ghz.yaml): two people walking, one seated and breathing.
+SCENARIO = DEFAULT_SCENARIO
 NAMESPACE = '/radar'
 NODES = ('driver_node', 'imaging_node', 'tracking_node')
 RECORDED_TOPICS = ('/radar/frames', '/radar/config', '/radar/points', '/radar/displacement',
@@ -88,12 +59,13 @@ def repo_root() -> Path:
 
 
 def write_scene(out: Path) -> Path:
-    """Write the demo scene to ``DIR/scenario.yaml`` (validated) and return the path."""
-    from fmcw_radar.core.simulation import scenario_from_yaml
+    """Copy the demo scenario (validated) to ``DIR/scenario.yaml`` and return the copy."""
+    from fmcw_radar.core.simulation import load_scenario, scenario_path
 
-    scenario_from_yaml(DEMO_SCENE, '<demo scene>')
+    source = scenario_path(SCENARIO)
+    load_scenario(source)
     path = out / 'scenario.yaml'
-    path.write_text(DEMO_SCENE)
+    shutil.copyfile(source, path)
     return path
 
 
@@ -340,10 +312,10 @@ def summarize(mode: str, source_bag: Path, processed: Path, process_summary: Any
 
     from fmcw_radar.core.io import BagReader
     from fmcw_radar.core.offline import evaluate
-    from fmcw_radar.core.simulation import scenario_from_yaml
+    from fmcw_radar.core.simulation import load_scenario
     from fmcw_radar.core.tracking import TrackingParams
 
-    names = [target.name for target in scenario_from_yaml(DEMO_SCENE).targets]
+    names = [target.name for target in load_scenario(SCENARIO).targets]
     window_s = TrackingParams().velocity_window_s
     with BagReader(source_bag) as reader:
         config = reader.config()

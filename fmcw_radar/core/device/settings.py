@@ -8,7 +8,7 @@ from typing import Literal
 from fmcw_radar.core.config import ConfigError, spec
 
 #: Scenario streamed by the simulator source when none is given (config/scenarios).
-DEFAULT_SCENARIO = 'demo_two_movers_60ghz'
+DEFAULT_SCENARIO = 'demo_room_60ghz'
 #: Radar configuration of the serial source when none is given.
 DEFAULT_SERIAL_CONFIG = 'iwr6843_60ghz'
 

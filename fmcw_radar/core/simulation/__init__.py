@@ -22,6 +22,7 @@ from fmcw_radar.core.simulation.scenario import (
     resolve_radar,
     scenario_from_document,
     scenario_from_yaml,
+    scenario_path,
 )
 from fmcw_radar.core.simulation.simulator import Simulator
 from fmcw_radar.core.simulation.truth import (
@@ -48,6 +49,7 @@ __all__ = [
     'resolve_radar',
     'scenario_from_document',
     'scenario_from_yaml',
+    'scenario_path',
     'truth_table',
     'write_truth_csv',
 ]

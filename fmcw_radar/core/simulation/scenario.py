@@ -364,6 +364,35 @@ def scenario_from_yaml(text: str, source: str = '<memory>') -> Scenario:
     return scenario_from_document(parse_document(text, source), source)
 
 
+def scenario_path(path: str | os.PathLike[str]) -> Path:
+    """The file of a scenario path, or of a scenario name in ``config/scenarios/``.
+
+    Names are looked up in the source tree, a colcon install and every ``AMENT_PREFIX_PATH``
+    prefix (``preset_directories``), so installed code finds the shipped scenarios too.
+
+    Raises
+    ------
+    ConfigError
+        When neither a file of that path nor a shipped scenario of that name exists (the
+        message lists the shipped names).
+    """
+    candidate = Path(path)
+    if candidate.is_file():
+        return candidate
+    folders = [folder / 'scenarios' for folder in preset_directories()]
+    if candidate.parent == Path('.'):
+        stem = candidate.name if candidate.suffix in ('.yaml', '.yml') \
+            else f'{candidate.name}.yaml'
+        candidate = next((folder / stem for folder in folders
+                          if (folder / stem).is_file()), candidate)
+    if not candidate.is_file():
+        names = sorted({p.stem for folder in folders if folder.is_dir()
+                        for p in folder.glob('*.yaml')})
+        raise ConfigError('<file>', str(path), 'an existing scenario file or one of: '
+                          + ', '.join(names), str(path))
+    return candidate
+
+
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     """Load and validate a scenario file.
 
@@ -377,18 +406,5 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     ConfigError
         For a missing file, invalid YAML, unknown keys, wrong types or values out of range.
     """
-    candidate = Path(path)
-    if not candidate.is_file():
-        folders = [folder / 'scenarios' for folder in preset_directories()]
-        if candidate.parent == Path('.'):
-            stem = candidate.name if candidate.suffix in ('.yaml', '.yml') \
-                else f'{candidate.name}.yaml'
-            candidate = next((folder / stem for folder in folders
-                              if (folder / stem).is_file()), candidate)
-        if not candidate.is_file():
-            names = sorted({p.stem for folder in folders if folder.is_dir()
-                            for p in folder.glob('*.yaml')})
-            raise ConfigError('<file>', str(path), 'an existing scenario file or one of: '
-                              + ', '.join(names), str(path))
-    document, resolved = load_document(candidate)
+    document, resolved = load_document(scenario_path(path))
     return scenario_from_document(document, str(resolved), resolved.parent)
