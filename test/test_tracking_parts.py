@@ -4,6 +4,7 @@ points, and the acquisition window on simulated frames."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from fmcw_radar.core.simulation import Noise, Scenario, Simulator, Target
 from fmcw_radar.core.tracking import Tracker, TrackingParams, fit_ellipse
@@ -58,13 +59,15 @@ def test_judge_names_the_failed_threshold() -> None:
     phase = np.linspace(0, TWO_PI, 200)
     z = _ellipse_points(phase, rng)[:, 1]
     fit = Fit(fit_ellipse(z), 'ellipse', TWO_PI, 2.0)
-    assert judge(fit, z, params) == ''
+    assert judge(fit, z, params) is None
     assert fit.snr_db > 40 and fit.residual < 0.01
     blob = 0.3 + 0.5 * (rng.standard_normal(200) + 1j * rng.standard_normal(200))
     noisy = Fit(fit.ellipse, 'kept', TWO_PI, 2.0)
     reason = judge(noisy, blob, params)
-    assert reason, 'a noise blob passed'
-    assert 'SNR' in reason or 'residual' in reason
+    assert reason is not None, 'a noise blob passed'
+    assert reason.test == 'trajectory SNR' and reason.side == 'below'
+    assert reason.value == pytest.approx(noisy.snr_db) and reason.limit == 12.0
+    assert str(reason) == f'trajectory SNR {noisy.snr_db:.4g} dB below the minimum 12 dB'
 
 
 def test_shift_bin_moves_the_columns_and_drops_the_fit() -> None:
@@ -105,7 +108,7 @@ def test_acquisition_waits_for_its_window_then_selects_the_mover() -> None:
     first = next(i for i, r in enumerate(results) if r is not None)
     assert (first + 1) * sim.config.frame_period_s >= params.acquisition_s - 1e-9
     result = results[first]
-    assert result.reason == '' and result.candidates
+    assert result.reason is None and result.candidates
     assert abs(result.candidates[0].fractional_bin / _settings().bins_per_m - 2.3) < 0.1
     assert result.spectra.shape[0] == result.times.shape[0]
     assert result.columns(0, result.candidates[0].bin).shape == (result.times.shape[0], 3)
@@ -119,6 +122,8 @@ def test_acquisition_without_a_mover_says_why_and_slides() -> None:
     for frame in frames:
         result = acquisition.add(frame.samples, _times(sim, frame), np.zeros(1))
         if result is not None:
-            assert not result.candidates and 'no moving object' in result.reason
+            assert not result.candidates and 'no moving object' in str(result.reason)
+            assert result.reason.test == 'motion SNR' and result.reason.side == 'below'
+            assert result.reason.value < params.min_snr_db == result.reason.limit
             spans.append(float(np.ptp(result.times)))
     assert spans and max(spans) < params.acquisition_s + 2 * sim.config.frame_period_s

@@ -39,6 +39,7 @@ from rclpy.publisher import Publisher
 from fmcw_radar.core.config import RadarConfig
 from fmcw_radar.core.frame import RadarFrame
 from fmcw_radar.core.tracking import Tracker, TrackingParams, TrackOutput
+from fmcw_radar.core.tracking.reasons import InvalidReason, ReasonTally
 from fmcw_radar.nodes.diagnostics import WARN
 from fmcw_radar.nodes.frame_input import FrameConsumerNode, run_node
 from fmcw_radar.nodes.messages import header
@@ -89,6 +90,8 @@ class TrackingNode(FrameConsumerNode[Tracker]):
         self._publishers_lock = threading.Lock()
         self._next_sample_ns: dict[int, int] = {}
         self._create_expected_publishers(self.params.value)
+        #: Invalid frames per track and failed test since the tracker (re)started.
+        self._reasons: dict[int, ReasonTally] = {}
         self.start()
 
     def create_processor(self, config: RadarConfig) -> Tracker:
@@ -98,6 +101,7 @@ class TrackingNode(FrameConsumerNode[Tracker]):
         self.replace_processor(lambda config: Tracker(config, params))
         self._next_sample_ns.clear()
         self._create_expected_publishers(params)
+        self._reasons.clear()
         self.get_logger().info('tracking parameters updated; the tracker restarts at the next '
                                'frame')
 
@@ -157,6 +161,7 @@ class TrackingNode(FrameConsumerNode[Tracker]):
             self._describe(track, output)
             if not output.valid:
                 problems.append(f'track {track}: {output.reason}')
+                self._count_reason(track, output)
                 continue
             published += self._publish(track, frame, frame_id, output)
         if problems:
@@ -198,6 +203,13 @@ class TrackingNode(FrameConsumerNode[Tracker]):
                 publisher.publish(message)
             published += keep.size
         return published
+
+    def _count_reason(self, track: int, output: TrackOutput) -> None:
+        tally = self._reasons.setdefault(track, ReasonTally())
+        failure = output.failure or InvalidReason('invalid', detail=output.reason or '-')
+        tally.add(failure)
+        self.diagnostics.set_value(f'track_{track}.invalid_frames', tally.frames)
+        self.diagnostics.set_value(f'track_{track}.invalid_reasons', tally.describe())
 
     def _describe(self, track: int, output: TrackOutput) -> None:
         prefix = f'track_{track}'

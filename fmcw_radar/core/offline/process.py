@@ -25,7 +25,6 @@ raises :class:`BagError` naming the topic and the message index.
 
 from __future__ import annotations
 
-import re
 import shutil
 import sys
 import time
@@ -42,6 +41,7 @@ from fmcw_radar.core.io import TOPIC_CONFIG, TOPIC_FRAMES, BagError, BagReader, 
 from fmcw_radar.core.io import messages as msgs
 from fmcw_radar.core.io.mcap_salvage import describe_truncation
 from fmcw_radar.core.offline.collect import PlotCollector
+from fmcw_radar.core.tracking.reasons import InvalidReason, ReasonTally
 
 TOPIC_POINTS = '/radar/points'
 TOPIC_TRUTH_PREFIX = '/radar/truth/'
@@ -52,7 +52,6 @@ TWIST_STAMPED = 'geometry_msgs/msg/TwistStamped'
 POINT_STAMPED = 'geometry_msgs/msg/PointStamped'
 
 _types = msgs.typestore.types
-_NUMBER = re.compile(r'[-+]?\d+(\.\d+)?')
 
 
 def track_topics(track_id: int) -> dict[str, str]:
@@ -100,7 +99,7 @@ class TrackStats:
     track_id: int
     messages: int = 0
     invalid_frames: int = 0
-    reasons: dict[str, tuple[int, str]] = field(default_factory=dict)
+    reasons: ReasonTally = field(default_factory=ReasonTally)
     displacement_min_m: float = np.inf
     displacement_max_m: float = -np.inf
     first_range_m: float = np.nan
@@ -161,9 +160,8 @@ class ProcessSummary:
                 else:
                     span = 'no valid samples'
                 if stats.invalid_frames:
-                    reasons = '; '.join(f'{count} x "{example}"' for count, example in
-                                        sorted(stats.reasons.values(), reverse=True))
-                    span += f'; {stats.invalid_frames} invalid frames: {reasons}'
+                    span += (f'; {stats.invalid_frames} invalid frames: '
+                             f'{stats.reasons.describe()}')
                 rows.append((f'  track {stats.track_id}', span))
         rows.append(('wall time', f'{self.wall_s:.2f} s'
                      + (f' ({self.wall_s / self.frames * 1e3:.2f} ms per frame)'
@@ -310,10 +308,10 @@ def _write_track(writer: BagWriter, frame: RadarFrame, frame_id: str, output: An
     """
     if not output.valid:
         stats.invalid_frames += 1
-        # Reasons quote measured values; count them by kind (numbers blanked), keep the last.
-        kind = _NUMBER.sub('#', output.reason or 'invalid')
-        count, _ = stats.reasons.get(kind, (0, ''))
-        stats.reasons[kind] = (count + 1, output.reason or 'invalid')
+        # Counted per failed test, with the spread of the measured values.
+        failure = getattr(output, 'failure', None)
+        stats.reasons.add(failure if failure is not None else
+                          InvalidReason('invalid', detail=output.reason or 'no reason given'))
         return
     chirp_stamps = _chirp_stamps_ns(frame, output.times_s)
     velocity_times = getattr(output, 'velocity_times_s', None)

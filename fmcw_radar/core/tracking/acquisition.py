@@ -12,8 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from fmcw_radar.core.config.radar import RadarConfig
-from fmcw_radar.core.tracking.bin_selection import Candidate, select_candidates
+from fmcw_radar.core.tracking.bin_selection import Candidate, motion_snr, select_candidates
 from fmcw_radar.core.tracking.params import TrackingParams
+from fmcw_radar.core.tracking.reasons import InvalidReason
 from fmcw_radar.core.tracking.single_bin_dft import window_weights
 
 
@@ -25,8 +26,8 @@ class AcquisitionResult:
     ----------
     candidates : list of Candidate
         Selected objects, strongest first; empty when none was found.
-    reason : str
-        Why none was found ('' when candidates were).
+    reason : InvalidReason or None
+        Why none was found (None when candidates were).
     times : ndarray, shape (M, C)
         Chirp times of the window per tracked channel (s).
     spectra : ndarray of complex, shape (M, C, K)
@@ -34,7 +35,7 @@ class AcquisitionResult:
     """
 
     candidates: list[Candidate]
-    reason: str
+    reason: InvalidReason | None
     times: np.ndarray
     spectra: np.ndarray
 
@@ -103,18 +104,22 @@ class Acquisition:
             max_range_m=p.max_range_m or None, window=p.window) if np.all(clean) else []
         if candidates:
             self._times, self._spectra = [], []
-            return AcquisitionResult(candidates, '', all_times, spectra)
+            return AcquisitionResult(candidates, None, all_times, spectra)
         # Slide the acquisition window and say why there is nothing to report.
         while len(self._times) > 1 and (
                 self._times[-1][-1, 0] - self._times[1][0, 0] >= p.acquisition_s):
             self._times.pop(0)
             self._spectra.pop(0)
         if not np.all(clean):
-            reason = (f'ADC saturation: {float(saturation.max()):.1%} of samples at the '
-                      f'rails (max {p.max_saturation_share:.1%})')
+            reason = InvalidReason('ADC saturation', 100 * float(saturation.max()),
+                                   100 * p.max_saturation_share, 'above', '%',
+                                   'share of samples at the rails')
         else:
-            reason = ('no moving object found: no range bin\'s trajectory reaches '
-                      f'{p.min_snr_db:g} dB motion SNR')
+            motion = motion_snr(spectra, self.config, p.min_range_m, p.max_range_m or None)
+            best = float('nan') if motion is None else \
+                float(np.max(motion[2][motion[0].start:motion[0].stop]))
+            reason = InvalidReason('motion SNR', best, p.min_snr_db, 'below', 'dB',
+                                   'no moving object found; the best range bin\'s trajectory')
         return AcquisitionResult([], reason, all_times, spectra)
 
 

@@ -108,6 +108,39 @@ def refine_fractional_bin(extents: np.ndarray, peak: int, noise_power: float,
     return float(grid[int(np.argmin(residual))])
 
 
+def motion_snr(spectra: np.ndarray, config: RadarConfig, min_range_m: float,
+               max_range_m: float | None
+               ) -> tuple[range, np.ndarray, np.ndarray, float] | None:
+    """Trajectory extent and motion SNR of every bin over a window of spectra.
+
+    Parameters
+    ----------
+    spectra : ndarray of complex, shape (T, C, K)
+    config : RadarConfig
+    min_range_m, max_range_m : float
+        The bins considered (``max_range_m`` None: up to the maximum range).
+
+    Returns
+    -------
+    (bins, extents, snr_db, noise_power) or None
+        The usable bins, the RMS distance of each bin's trajectory from its mean (K,), its
+        SNR over the noise in dB (K,), and the noise power; None with fewer than 4 chirps or
+        no usable bin.
+    """
+    if spectra.shape[0] < 4:
+        return None
+    centred = spectra - spectra.mean(axis=0, keepdims=True)
+    extent_sq = np.mean(np.abs(centred) ** 2, axis=(0, 1))                  # (K,)
+    step_power = np.mean(np.abs(np.diff(spectra, axis=0)) ** 2, axis=(0, 1)) / 2
+    bins = usable_bins(config, min_range_m, max_range_m)
+    if len(bins) == 0:
+        return None
+    # Most bins hold no moving object: the median chirp-to-chirp change is the noise power.
+    noise_power = max(float(np.median(step_power[bins.start:bins.stop])), 1e-30)
+    snr_db = 10 * np.log10(np.maximum(extent_sq / noise_power - 1.0, 1e-12))
+    return bins, np.sqrt(extent_sq), snr_db, noise_power
+
+
 def select_candidates(spectra: np.ndarray, config: RadarConfig, *, max_tracks: int,
                       min_snr_db: float, min_separation_bins: int, min_range_m: float,
                       max_range_m: float | None, window: WindowName) -> list[Candidate]:
@@ -127,19 +160,10 @@ def select_candidates(spectra: np.ndarray, config: RadarConfig, *, max_tracks: i
     list of Candidate
         Largest trajectory first; empty when nothing moves above the SNR threshold.
     """
-    if spectra.shape[0] < 4:
+    motion = motion_snr(spectra, config, min_range_m, max_range_m)
+    if motion is None:
         return []
-    centred = spectra - spectra.mean(axis=0, keepdims=True)
-    extent_sq = np.mean(np.abs(centred) ** 2, axis=(0, 1))                  # (K,)
-    step_power = np.mean(np.abs(np.diff(spectra, axis=0)) ** 2, axis=(0, 1)) / 2
-    bins = usable_bins(config, min_range_m, max_range_m)
-    if len(bins) == 0:
-        return []
-    # Most bins hold no moving object: the median chirp-to-chirp change is the noise power.
-    noise_power = float(np.median(step_power[bins.start:bins.stop]))
-    noise_power = max(noise_power, 1e-30)
-    extents = np.sqrt(extent_sq)
-    snr_db = 10 * np.log10(np.maximum(extent_sq / noise_power - 1.0, 1e-12))
+    bins, extents, snr_db, noise_power = motion
     index = np.arange(bins.start, bins.stop)
     local_max = (extents[index] >= extents[index - 1]) & \
         (extents[index] >= extents[np.minimum(index + 1, extents.size - 1)])

@@ -35,6 +35,7 @@ from fmcw_radar.core.tracking.phase import (
     window_velocity,
 )
 from fmcw_radar.core.tracking.quality import TrackQuality, trajectory_quality
+from fmcw_radar.core.tracking.reasons import InvalidReason, above, below
 
 #: Most chirps of history kept per track and channel (bounds memory for any configuration).
 MAX_HISTORY_CHIRPS = 1 << 16
@@ -103,17 +104,14 @@ class Fit:
     made_residual: float = float('nan')  # residual when the fit was made (kept fits copy it)
 
 
-def judge(fit: Fit, z: np.ndarray, params: TrackingParams) -> str:
-    """Store the fit's quality on ``z``; the reason it fails the thresholds, or ''."""
+def judge(fit: Fit, z: np.ndarray, params: TrackingParams) -> InvalidReason | None:
+    """Store the fit's quality on ``z``; the threshold it fails, or None."""
     fit.residual, fit.snr_db = trajectory_quality(fit.ellipse, z)
     if fit.mode != 'kept':
         fit.made_residual = fit.residual
-    if not fit.snr_db >= params.min_snr_db:
-        return f'trajectory SNR {fit.snr_db:.1f} dB below {params.min_snr_db:g} dB'
-    if not fit.residual <= params.max_ellipse_residual:
-        return (f'trajectory is not an ellipse: residual {fit.residual:.3f} above '
-                f'{params.max_ellipse_residual:g}')
-    return ''
+    return below('trajectory SNR', fit.snr_db, params.min_snr_db, 'dB') or above(
+        'ellipse residual', fit.residual, params.max_ellipse_residual,
+        detail='the trajectory is not an ellipse')
 
 
 @dataclass
@@ -188,12 +186,13 @@ class ChannelTrack:
         if saturation > p.max_saturation_share:
             return invalid_output(
                 self.track_id, self.channel, report_times,
-                f'ADC saturation: {saturation:.1%} of samples at the rails '
-                f'(max {p.max_saturation_share:.1%})', quality, iq)
+                InvalidReason('ADC saturation', 100 * saturation, 100 * p.max_saturation_share,
+                              'above', '%', 'share of samples at the rails'), quality, iq)
         if fit is None or self.phase_origin is None or not np.all(np.isfinite(
                 self.phase[new])):
             return invalid_output(self.track_id, self.channel, report_times,
-                                  why or 'no ellipse yet', quality, iq)
+                                  why or InvalidReason('ellipse fit', detail='no ellipse yet'),
+                                  quality, iq)
         residual, snr_db = fit.residual, fit.snr_db
         quality = TrackQuality(residual, snr_db, saturation, fit.mode, fit.span_rad, self.bin)
         displacement_all = phase_to_displacement(self.phase - self.phase_origin,
@@ -238,7 +237,7 @@ class ChannelTrack:
         """The object's present range in (fractional) bins."""
         return float((self.initial_range_m + self.last_displacement) * self.settings.bins_per_m)
 
-    def refit(self, count: int) -> tuple[Fit | None, str]:
+    def refit(self, count: int) -> tuple[Fit | None, InvalidReason | None]:
         """The ellipse for the new chirps, and why there is none when there is none.
 
         A fit over a revolution or more is kept while the object stays near where it was made
@@ -263,7 +262,7 @@ class ChannelTrack:
                             made_residual=previous.made_residual)
             if not judge(candidate, z, p):
                 if candidate.residual <= p.refit_residual_growth * previous.made_residual:
-                    return candidate, ''
+                    return candidate, None
                 kept = candidate
         fit, reason = self.new_fit(z, times, span, fractional)
         if kept is not None and (fit is None or
@@ -271,11 +270,11 @@ class ChannelTrack:
             # A new fit explains the trajectory no better (an extended target's spiral):
             # keep the old one, judged from now on against its present residual.
             kept.made_residual = kept.residual
-            return kept, ''
+            return kept, None
         return fit, reason
 
     def new_fit(self, z: np.ndarray, times: np.ndarray, span: float,
-                fractional: float) -> tuple[Fit | None, str]:
+                fractional: float) -> tuple[Fit | None, InvalidReason | None]:
         """A free fit when the window holds about a revolution, else the known-shape arc fit.
 
         A candidate must pass the quality thresholds on the window's points, so a noise blob
@@ -283,21 +282,21 @@ class ChannelTrack:
         """
         p = self.params
         config = self.settings.config
-        reason = ''
+        reason: InvalidReason | None = None
         if span >= p.full_fit_min_revolutions * TWO_PI:
             try:
                 fit = Fit(fit_ellipse(z, min_points=16), 'ellipse', span, fractional)
                 reason = judge(fit, z, p)
                 if not reason and fit.residual <= p.free_fit_max_residual:
-                    return fit, ''
+                    return fit, None
             except EllipseFitError as error:
-                reason = f'no ellipse: {error}'
+                reason = InvalidReason('ellipse fit', detail=str(error))
         shape = model_shape(fractional, self.bin, config.samples_per_chirp, p.window,
                             config.complex_samples)
         try:
             ellipse = fit_known_shape(z, shape, min_points=8)
         except EllipseFitError as error:
-            return None, reason or f'no ellipse: {error}'
+            return None, reason or InvalidReason('ellipse fit', detail=str(error))
         phase = ellipse.phase(z)
         arc = min(smoothed_span(unwrap_history(times, phase)), angular_coverage(phase))
         fit = Fit(ellipse, 'arc', arc, fractional)
@@ -308,14 +307,14 @@ class ChannelTrack:
         phase_noise = 10 ** (-fit.snr_db / 20) / np.sqrt(2) if np.isfinite(fit.snr_db) else 1.0
         sagitta = min(fit.span_rad, np.pi) ** 2 / 8
         sagitta_snr = sagitta / (phase_noise / np.sqrt(z.size))
-        if not arc_reason and (fit.span_rad < p.arc_min_span_rad or
-                               sagitta_snr < ARC_SAGITTA_SNR):
-            arc_reason = (f'motion too small to locate the ellipse: arc {fit.span_rad:.2f} rad, '
-                          f'sagitta {sagitta_snr:.0f} noise widths (need '
-                          f'{p.arc_min_span_rad:g} rad and {ARC_SAGITTA_SNR:g})')
+        arc_reason = arc_reason or below(
+            'arc span', fit.span_rad, p.arc_min_span_rad, 'rad',
+            'motion too small to locate the ellipse') or below(
+            'arc sagitta', sagitta_snr, ARC_SAGITTA_SNR, 'noise widths',
+            f'arc {fit.span_rad:.2f} rad too noisy to locate the ellipse')
         if arc_reason:
             return None, reason or arc_reason
-        return fit, ''
+        return fit, None
 
     def span(self, window: slice, previous: Fit | None, count: int) -> float:
         """Phase span of the fit window: published phases, and the new chirps read on

@@ -8,6 +8,7 @@ import numpy as np
 
 from fmcw_radar.core.tracking.ellipse import Ellipse
 from fmcw_radar.core.tracking.quality import TrackQuality
+from fmcw_radar.core.tracking.reasons import InvalidReason
 
 
 @dataclass(frozen=True)
@@ -34,12 +35,14 @@ class TrackOutput:
     valid : bool
         False when the quality is insufficient; the arrays are then NaN.
     reason : str
-        Why the track is invalid ('' when valid).
+        Why the track is invalid ('' when valid): ``str(failure)``.
     quality : TrackQuality
     iq : ndarray of complex, shape (chirps,)
         The DFT trajectory points of this frame at the tracked bin.
     ellipse : Ellipse or None
         The ellipse the phases were read from.
+    failure : InvalidReason or None
+        The test that failed, its measured value and limit (None when valid).
     """
 
     track_id: int
@@ -54,15 +57,16 @@ class TrackOutput:
     quality: TrackQuality
     iq: np.ndarray
     ellipse: Ellipse | None = None
+    failure: InvalidReason | None = None
 
 
-def invalid_output(track_id: int, channel: int, times: np.ndarray, reason: str,
+def invalid_output(track_id: int, channel: int, times: np.ndarray, reason: InvalidReason,
                    quality: TrackQuality, iq: np.ndarray,
                    ellipse: Ellipse | None = None) -> TrackOutput:
     """An invalid output: NaN in every array (REP 117), with the reason."""
     nan = np.full(times.size, np.nan)
     return TrackOutput(track_id, channel, times, nan, nan.copy(), nan.copy(), nan.copy(),
-                       False, reason, quality, iq, ellipse)
+                       False, str(reason), quality, iq, ellipse, reason)
 
 
 def shift_range(output: TrackOutput, delta_m: float) -> TrackOutput:

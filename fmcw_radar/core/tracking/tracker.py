@@ -41,6 +41,7 @@ from fmcw_radar.core.tracking.output import TrackOutput, invalid_output, shift_r
 from fmcw_radar.core.tracking.params import TrackingParams
 from fmcw_radar.core.tracking.phase import phase_to_displacement
 from fmcw_radar.core.tracking.quality import TrackQuality, saturation_share
+from fmcw_radar.core.tracking.reasons import InvalidReason
 from fmcw_radar.core.tracking.single_bin_dft import single_bin_dft, window_weights
 
 
@@ -149,7 +150,8 @@ class Tracker:
             return []
         self._candidates = result.candidates
         if not result.candidates:
-            return [invalid_output(0, ch, times[:, i], result.reason,
+            reason = result.reason or InvalidReason('motion SNR', detail='no moving object found')
+            return [invalid_output(0, ch, times[:, i], reason,
                                    TrackQuality(saturation_share=float(saturation[i])),
                                    np.full(times.shape[0], np.nan + 0j))
                     for i, ch in enumerate(self.channels)]
