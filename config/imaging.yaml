@@ -93,6 +93,12 @@
       # estimate each detected bin's Doppler and undo the TDM per-slot phase before angle
       # estimation
       tdm_compensation: true
+      # most Doppler components per range bin that get their own TDM slot correction (1: the
+      # strongest sets it for the whole bin)
+      doppler_components: 4
+      # Doppler components weaker than the bin's strongest by more than this share its
+      # correction
+      doppler_dynamic_range_db: 20.0
       # Doppler FFT points over chirps (0: 4 x chirps per frame, next power of two)
       doppler_fft_size: 0
       # keep the coarse and fine spectra in the result (for plots)

@@ -11,15 +11,34 @@ Method
 ------
 For every detected range bin the snapshots ``Y`` (L channels x M chirps) are windowed (Hann)
 over chirps and Fourier transformed with ``F >= M`` points (zero padding); the power is summed
-over all channels (the Doppler ramp over chirps of one TX does not depend on the slot) and the
-peak, refined by a parabola through the log power, gives ``omega``. Channel ``l`` of slot
-``s`` is then multiplied by ``exp(-j omega t_s)``, ``t_s`` the slot's offset within the loop.
+over all channels (the Doppler ramp over chirps of one TX does not depend on the slot).
+
+One bin can hold several movers (two people side by side, a cyclist passing a pedestrian), so
+each Doppler component gets its own correction (:func:`doppler_components`,
+:func:`compensate_tdm_components`):
+
+1. Components are the local maxima of that spectrum within ``dynamic_range_db`` of its peak
+   and ``NOISE_MARGIN_DB`` over its median (the noise level), at most ``max_components``,
+   those closer than ``MIN_SEPARATION_BINS`` Doppler bins to a stronger one dropped (the
+   Hann main lobe is +-2 bins); each is refined by a parabola through the log power, which
+   gives its phase rate ``omega_q``.
+2. Each component is modelled as a tone over chirps, ``Y ~ sum_q a_q exp(j omega_q m T_loop)``
+   with one complex amplitude per channel (``a_q`` holds its steering vector and its slot
+   phases ``omega_q t_s``); the amplitudes are the least-squares fit of the tones to ``Y``.
+3. Component ``q`` is multiplied by its own slot correction ``exp(-j omega_q t_l)`` (channel
+   ``l`` fires ``t_l`` into the loop); what the tones do not explain (noise, micro-Doppler)
+   gets the strongest component's: ``Y' = c_1 Y + sum_q (c_q - c_1) a_q tone_q``.
+
+With one component this is exactly the single correction ``c_1 Y``. ``Y'`` keeps every
+component's Doppler over chirps, so the covariance, the per-point velocities and everything
+downstream see the compensated snapshots unchanged in form.
 
 Limits
 ------
-- One Doppler per range bin: when a bin holds several targets of very different speeds, the
-  strongest sets ``omega`` and the others keep a residual error ``(omega_q - omega) t_s``
-  (about 0.6 deg of azimuth per m/s of speed difference on the IWR6843 layout).
+- Components closer in Doppler than ``MIN_SEPARATION_BINS`` (0.28 m/s with the default
+  profile) share one correction; the residual ``(omega_q - omega) t_s`` is then at most about
+  0.2 deg of azimuth. Below one Doppler bin two movers in one range bin are also coherent over
+  the frame, and no covariance-based estimator separates them.
 - ``omega`` is measured modulo ``2 pi / T_loop`` (speeds beyond ``+-lambda / (4 T_loop)``,
   6.7 m/s with the default profile, alias), and an aliased speed applies the wrong slot phase.
 - Stop-and-hop: the range change within one chirp is ignored (well below a range bin).
@@ -31,6 +50,12 @@ import numpy as np
 
 from fmcw_radar.core.config import RadarConfig
 from fmcw_radar.core.imaging.range_processing import parabolic_offset
+
+#: Doppler components closer than this many Doppler bins (``1 / (M T_loop)``) to a stronger
+#: one are not separate components (the Hann main lobe is +-2 bins).
+MIN_SEPARATION_BINS = 2.0
+#: A Doppler component stands this far over the median of its bin's Doppler spectrum (noise).
+NOISE_MARGIN_DB = 10.0
 
 
 def doppler_fft_size(chirps: int, requested: int = 0) -> int:
@@ -57,19 +82,26 @@ def doppler_power(snapshots: np.ndarray, fft_size: int) -> np.ndarray:
     return np.sum(np.abs(spectrum) ** 2, axis=-2, dtype=np.float64)
 
 
-def peak_phase_rate(power: np.ndarray, chirp_loop_s: float) -> np.ndarray:
-    """Phase rate ``omega`` (rad/s) at the peak of Doppler spectra, shape (...,).
+def refined_phase_rate(power: np.ndarray, peak: np.ndarray,
+                       chirp_loop_s: float) -> np.ndarray:
+    """Phase rate (rad/s) of Doppler bins ``peak`` of ``(..., F)`` spectra, shape ``peak``.
 
-    The peak bin is refined by a parabola through the log power of its neighbours (cyclic).
+    ``peak`` is ``(..., K)`` bin indices; each is refined by a parabola through the log power
+    of its neighbours (cyclic) and mapped to the signed range ``[-pi, pi) / T_loop``.
     """
     size = power.shape[-1]
-    peak = np.argmax(power, axis=-1)
     log_power = np.log(np.maximum(power, 1e-300))
     take = lambda offset: np.take_along_axis(  # noqa: E731
-        log_power, ((peak + offset) % size)[..., None], axis=-1)[..., 0]
+        log_power, (peak + offset) % size, axis=-1)
     frequency_bin = peak + parabolic_offset(take(-1), take(0), take(1))
     frequency_bin = (frequency_bin + size / 2) % size - size / 2  # signed, cycles per loop * F
     return 2 * np.pi * frequency_bin / (size * chirp_loop_s)
+
+
+def peak_phase_rate(power: np.ndarray, chirp_loop_s: float) -> np.ndarray:
+    """Phase rate ``omega`` (rad/s) at the peak of Doppler spectra, shape (...,)."""
+    peak = np.argmax(power, axis=-1)[..., None]
+    return refined_phase_rate(power, peak, chirp_loop_s)[..., 0]
 
 
 def slot_offsets_s(config: RadarConfig) -> np.ndarray:
@@ -92,6 +124,96 @@ def estimate_phase_rate(snapshots: np.ndarray, config: RadarConfig,
     """
     size = doppler_fft_size(snapshots.shape[-1], fft_size)
     return peak_phase_rate(doppler_power(snapshots, size), config.chirp_loop_s)
+
+
+def doppler_components(power: np.ndarray, chirps: int, chirp_loop_s: float,
+                       max_components: int, dynamic_range_db: float
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """The Doppler components of each range bin: phase rates, strongest first.
+
+    Parameters
+    ----------
+    power : ndarray, shape (B, F)
+        :func:`doppler_power` of each bin's snapshots.
+    chirps : int
+        M, chirps per TX in the frame (sets the Doppler resolution ``F / M`` FFT bins).
+    chirp_loop_s : float
+    max_components : int
+        Most components per bin (1: the strongest only).
+    dynamic_range_db : float
+        Components weaker than the bin's peak by more than this are left out.
+
+    Returns
+    -------
+    phase_rate : ndarray, shape (B, Q), rad/s
+        Q <= max_components; entries past a bin's last component hold its strongest.
+    valid : ndarray of bool, shape (B, Q)
+        ``valid[:, 0]`` is always True (the peak).
+    """
+    batch, size = power.shape
+    left, right = np.roll(power, 1, axis=-1), np.roll(power, -1, axis=-1)
+    floor = np.maximum(power.max(axis=-1, keepdims=True) * 10 ** (-dynamic_range_db / 10),
+                       np.median(power, axis=-1, keepdims=True) * 10 ** (NOISE_MARGIN_DB / 10))
+    candidate = (power > left) & (power >= right) & (power >= floor)
+    count = min(int(candidate.sum(axis=-1).max(initial=0)), 4 * max_components) \
+        if max_components > 1 else 0
+    if count <= 1:
+        peak = np.argmax(power, axis=-1)[:, None]
+        return refined_phase_rate(power, peak, chirp_loop_s), np.ones((batch, 1), dtype=bool)
+    masked = np.where(candidate, power, -np.inf)
+    # The strongest candidates of every bin, strongest first (the peak itself is one).
+    order = np.argsort(-masked, axis=-1)[:, :count]
+    strength = np.take_along_axis(masked, order, axis=-1)
+    valid = np.isfinite(strength)
+    # Drop a candidate within MIN_SEPARATION_BINS Doppler bins of a stronger one (cyclic).
+    distance = np.abs(order[:, :, None] - order[:, None, :])
+    distance = np.minimum(distance, size - distance) * (chirps / size)
+    stronger = np.tri(count, k=-1, dtype=bool)  # [i, j]: j ranks before i
+    close = (distance < MIN_SEPARATION_BINS) & stronger & valid[:, None, :]
+    valid &= ~close.any(axis=-1)
+    valid[:, 0] = True
+    # Kept components first (stable: strongest first), at most max_components.
+    rank = np.argsort(~valid, axis=-1, kind='stable')[:, :max_components]
+    order = np.take_along_axis(order, rank, axis=-1)
+    valid = np.take_along_axis(valid, rank, axis=-1)
+    order = np.where(valid, order, order[:, :1])
+    return refined_phase_rate(power, order, chirp_loop_s), valid
+
+
+def compensate_tdm_components(snapshots: np.ndarray, phase_rate: np.ndarray,
+                              valid: np.ndarray, offsets_s: np.ndarray,
+                              chirp_loop_s: float) -> np.ndarray:
+    """Give every Doppler component of each bin its own TDM slot correction.
+
+    Parameters
+    ----------
+    snapshots : ndarray, shape (B, L, M)
+    phase_rate, valid : ndarray, shape (B, Q)
+        :func:`doppler_components`; column 0 is the strongest component.
+    offsets_s : ndarray, shape (L,), s
+    chirp_loop_s : float
+
+    Returns
+    -------
+    ndarray, shape (B, L, M), complex64: ``c_1 Y + sum_q (c_q - c_1) a_q tone_q`` with
+    ``tone_q = exp(j omega_q m T_loop)``, ``a_q`` the least-squares tone amplitudes per channel
+    and ``c_q = exp(-j omega_q t_l)`` (module notes). Bins with one component get ``c_1 Y``.
+    """
+    compensated = compensate_tdm(snapshots, phase_rate[:, 0], offsets_s)
+    several = np.flatnonzero(valid[:, 1:].any(axis=-1)) if valid.shape[1] > 1 else []
+    if len(several) == 0:
+        return compensated
+    rates, keep = phase_rate[several], valid[several]
+    chirps = snapshots.shape[-1]
+    tones = np.exp(1j * rates[:, :, None] * (np.arange(chirps) * chirp_loop_s)) * keep[..., None]
+    gram = tones @ np.swapaxes(tones.conj(), -1, -2)  # (b, Q, Q); unit diagonal where unused
+    gram += np.eye(len(rates[0])) * (~keep)[:, None, :]
+    amplitudes = np.linalg.solve(gram, tones.conj() @ np.swapaxes(
+        snapshots[several].astype(np.complex128), -1, -2))  # (b, Q, L)
+    corrections = np.exp(-1j * rates[:, :, None] * offsets_s)  # (b, Q, L)
+    weights = (corrections - corrections[:, :1]) * amplitudes * keep[..., None]
+    compensated[several] += (np.swapaxes(weights, -1, -2) @ tones).astype(np.complex64)
+    return compensated
 
 
 def compensate_tdm(snapshots: np.ndarray, phase_rate: np.ndarray,

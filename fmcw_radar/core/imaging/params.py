@@ -138,6 +138,12 @@ class ImagingParams:
     tdm_compensation: bool = field(default=True, metadata=spec(
         'estimate each detected bin\'s Doppler and undo the TDM per-slot phase before angle '
         'estimation'))
+    doppler_components: int = field(default=4, metadata=spec(
+        'most Doppler components per range bin that get their own TDM slot correction (1: '
+        'the strongest sets it for the whole bin)', min=1, max=8))
+    doppler_dynamic_range_db: float = field(default=20.0, metadata=spec(
+        'Doppler components weaker than the bin\'s strongest by more than this share its '
+        'correction', gt=0.0, max=60.0, unit='dB'))
     doppler_fft_size: int = field(default=0, metadata=spec(
         'Doppler FFT points over chirps (0: 4 x chirps per frame, next power of two)', min=0,
         max=65536))

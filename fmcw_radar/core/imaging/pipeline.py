@@ -24,9 +24,10 @@ from fmcw_radar.core.imaging.cfar import (
     calibrate_log_offsets,
 )
 from fmcw_radar.core.imaging.motion_compensation import (
-    compensate_tdm,
+    compensate_tdm_components,
+    doppler_components,
     doppler_fft_size,
-    estimate_phase_rate,
+    doppler_power,
     slot_offsets_s,
     velocity_from_phase_rate,
 )
@@ -60,7 +61,9 @@ class ImagingResult:
     detected_bins : ndarray of int, shape (B,)
         Range bins that went through angle estimation.
     bin_velocity : ndarray, shape (B,)
-        Doppler of the strongest mover in each bin (m/s), used for the TDM compensation.
+        Doppler of the strongest mover in each bin (m/s).
+    doppler_components : ndarray of int, shape (B,)
+        Doppler components found in each bin, each TDM-compensated with its own speed.
     noise_power : ndarray, shape (B,)
         Noise power per channel per chirp estimated in each bin.
     angles : AngleDetections
@@ -74,6 +77,7 @@ class ImagingResult:
     threshold: np.ndarray
     detected_bins: np.ndarray
     bin_velocity: np.ndarray
+    doppler_components: np.ndarray
     noise_power: np.ndarray
     angles: AngleDetections
     timings_s: dict[str, float] = field(default_factory=dict)
@@ -91,7 +95,9 @@ class AngleInputs:
     snapshots : ndarray, shape (B, L, M), complex
         Range-FFT snapshots of the detected bins over chirps, TDM-compensated when enabled.
     phase_rate : ndarray, shape (B,)
-        Doppler phase rate of each bin, rad/s.
+        Doppler phase rate of the strongest component of each bin, rad/s.
+    doppler_components : ndarray of int, shape (B,)
+        Doppler components of each bin, each TDM-compensated with its own phase rate.
     covariances : ndarray, shape (B, L, L), complex64
         Sample covariances ``Y Y^H / M`` (paper eq 19).
     timings_s : dict
@@ -103,6 +109,7 @@ class AngleInputs:
     detected_bins: np.ndarray
     snapshots: np.ndarray
     phase_rate: np.ndarray
+    doppler_components: np.ndarray
     covariances: np.ndarray
     timings_s: dict[str, float] = field(default_factory=dict)
 
@@ -246,6 +253,7 @@ class ImagingPipeline:
             points=points, range_profile=inputs.range_profile, threshold=inputs.threshold,
             detected_bins=inputs.detected_bins,
             bin_velocity=velocity_from_phase_rate(inputs.phase_rate, self.config.wavelength_m),
+            doppler_components=inputs.doppler_components,
             noise_power=angles.noise_power, angles=angles, timings_s=timings)
 
     def angle_inputs(self, samples: np.ndarray) -> AngleInputs:
@@ -269,15 +277,25 @@ class ImagingPipeline:
         snapshots = np.ascontiguousarray(np.transpose(spectrum[:, :, bins], (2, 1, 0)))
         timings['range'] = time.perf_counter() - start
         tick = time.perf_counter()
-        phase_rate = estimate_phase_rate(snapshots, self.config, self.doppler_fft_size) \
-            if len(bins) else np.zeros(0)
-        if self.params.tdm_compensation and len(bins):
-            snapshots = compensate_tdm(snapshots, phase_rate, self.slot_offsets_s)
+        components = np.zeros(len(bins), dtype=int)
+        if len(bins):
+            params, loop_s = self.params, self.config.chirp_loop_s
+            rates, valid = doppler_components(
+                doppler_power(snapshots, self.doppler_fft_size), self.config.chirps_per_frame,
+                loop_s, params.doppler_components if params.tdm_compensation else 1,
+                params.doppler_dynamic_range_db)
+            phase_rate, components = rates[:, 0], valid.sum(axis=-1)
+            if params.tdm_compensation:
+                snapshots = compensate_tdm_components(snapshots, rates, valid,
+                                                      self.slot_offsets_s, loop_s)
+        else:
+            phase_rate = np.zeros(0)
         chirps = snapshots.shape[-1]
         covariances = (snapshots @ np.swapaxes(snapshots.conj(), -1, -2)) / chirps
         timings['doppler'] = time.perf_counter() - tick
         return AngleInputs(range_profile=profile, threshold=threshold, detected_bins=bins,
                            snapshots=snapshots, phase_rate=phase_rate,
+                           doppler_components=components,
                            covariances=covariances.astype(np.complex64), timings_s=timings)
 
     def _points(self, snapshots: np.ndarray, profile: np.ndarray, bins: np.ndarray,
