@@ -5,35 +5,34 @@ Every figure of ours is measured here, in this run, by calling the core on the s
 paper describes (simulated: the imaging paper's Table 2 targets, the motion paper's Table 2
 runs and Fig 9-10 velocity profile); where another benchmark section of the same run reports
 the same quantity under a known key, :meth:`PapersSection.finish` shows that figure beside
-ours. The paper figures are quoted from ../shared/REFERENCE.md.
+ours. The motion paper's rows are the tracking section's own runs (``bench_tracking.paper_runs``:
+the shipped scenes, the runner and metrics of ``core/offline/motion_accuracy.py``, run once per
+process), so each of them shows one figure. The paper figures are quoted from
+../shared/REFERENCE.md.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from bench.bench_tracking import paper_runs
 from bench.common import BenchContext, Section, markdown_table, median_seconds
-from fmcw_radar.core.config import RadarConfig
 from fmcw_radar.core.imaging import ImagingParams, ImagingPipeline
-from fmcw_radar.core.offline import evaluate
-from fmcw_radar.core.simulation import Noise, Scenario, Simulator, Target, load_scenario
-from fmcw_radar.core.tracking import Tracker, TrackingParams
+from fmcw_radar.core.simulation import Noise, Scenario, Simulator, Target
 
 ORDER = 90
 COMMAND = 'python -m bench.run_all --only report'
 TABLE2_TARGETS = ((5.05, 2.865, -3.111, 1.0), (5.05, 5.322, -3.111, 1.1))
-#: The motion paper's Table 2 runs: move (mm) x speed (mm/s), from 1500 mm.
-MOTION_RUNS = [(move, speed) for move in (300, 400, 500) for speed in (10, 20, 30)]
 ESTIMATORS = ('samv2', 'capon', 'music', 'iaa')
 
 #: Other sections' figure keys that measure the same quantity as a row here (by the row's
 #: key); the first one found is quoted beside ours, so a disagreement between two
-#: measurements of one claim shows in the table.
+#: measurements of one claim shows in the table. The tracking rows have none: they are the
+#: tracking section's own runs (bench_tracking.paper_runs), one figure each.
 PEER_KEYS: dict[str, tuple[str, ...]] = {
     'imaging.samv2.table2_resolved': ('imaging.table2_resolved_seeds',),
     'imaging.capon.table2_resolved': ('imaging.table2_capon_merged_seeds',),
@@ -42,13 +41,6 @@ PEER_KEYS: dict[str, tuple[str, ...]] = {
        for name in ('capon', 'music', 'iaa', 'samv2')},
     'imaging.dense_speedup': ('imaging.dense_vs_adaptive_ratio',),
     'imaging.imaging_latency_ms': ('imaging.latency_ms',),
-    'tracking.table2_max_error_mm': ('tracking.table2_max_error_mm',),
-    'tracking.table2_mean_error_mm': ('tracking.table2_mean_error_mm',),
-    'tracking.table2_std_mm': ('tracking.table2_std_mm',),
-    'tracking.linearity_percent': ('tracking.linearity_percent',),
-    'tracking.profile_max_velocity_error_mm_s': ('tracking.velocity_max_error_mmps',),
-    'tracking.profile_max_displacement_error_mm': ('tracking.profile_max_displacement_error_mm',),
-    'tracking.tracker_chirps_per_s': ('tracking.chirps_per_s',),
 }
 
 
@@ -147,77 +139,25 @@ def measure_imaging(quick: bool) -> dict[str, float]:
 
 
 # ---- tracking ------------------------------------------------------------------------------
-def track_scenario(scenario: Scenario, params: TrackingParams | None = None
-                   ) -> tuple[evaluate.TrackSeries, list, RadarConfig, float]:
-    """Run the tracker over every frame: track 0, the truths, the config, and the median
-    seconds per frame (steady state: the median is not moved by the acquisition frames)."""
-    simulator = Simulator(scenario)
-    tracker = Tracker(simulator.config, params or TrackingParams())
-    parts: dict[str, list[np.ndarray]] = {'t': [], 'd': [], 'vt': [], 'v': [], 'r': []}
-    truths = []
-    spent: list[float] = []
-    for index in range(simulator.num_frames):
-        frame = simulator.frame(index)
-        truths.append(simulator.truth(index))
-        start = time.perf_counter()
-        outputs = tracker.update(frame)
-        spent.append(time.perf_counter() - start)
-        for output in outputs:
-            if output.track_id == 0 and output.valid:
-                good = np.isfinite(output.displacement_m)
-                moving = np.isfinite(output.velocity_mps)
-                parts['t'].append(output.times_s[good])
-                parts['d'].append(output.displacement_m[good])
-                parts['r'].append(output.range_m[good])
-                parts['vt'].append(output.velocity_times_s[moving])
-                parts['v'].append(output.velocity_mps[moving])
-    joined = {k: np.concatenate(v) if v else np.zeros(0) for k, v in parts.items()}
-    series = evaluate.TrackSeries(joined['t'], joined['d'], joined['vt'], joined['v'],
-                                  joined['r'])
-    return series, truths, simulator.config, float(np.median(spent)) if spent else float('nan')
-
-
-def linearity_percent(track: evaluate.TrackSeries, truths: list, config: RadarConfig,
-                      span_m: float) -> float:
-    """Largest deviation of measured from its least-squares line against truth, % of span."""
-    times, ranges, _ = evaluate.truth_series(truths, config.chirp_start_times_s)
-    true_displacement = np.interp(track.times_s, times, ranges[0])
-    slope, offset = np.polyfit(true_displacement, track.displacement_m, 1)
-    deviation = track.displacement_m - (slope * true_displacement + offset)
-    return float(np.max(np.abs(deviation)) / span_m * 100)
-
-
 def measure_tracking(quick: bool) -> dict[str, float]:
-    """The motion paper's Table 2 runs and the Fig 9-10 velocity profile, through the tracker."""
-    figures: dict[str, float] = {}
-    runs = MOTION_RUNS[-3:] if quick else MOTION_RUNS
-    max_errors, mean_errors, std_errors, linearity = [], [], [], []
-    seconds_per_frame = []
-    window_s = TrackingParams().velocity_window_s
-    for move, speed in runs:
-        scenario = load_scenario(f'motion_table2_{move}mm_{speed}mmps')
-        track, truths, config, per_frame = track_scenario(scenario)
-        seconds_per_frame.append(per_frame)
-        error = evaluate.motion_error(track, truths, config.chirp_start_times_s, window_s)
-        max_errors.append(error.max_displacement_error_m)
-        mean_errors.append(error.mean_displacement_error_m)
-        std_errors.append(error.displacement_error_std_m)
-        if move == 500:
-            linearity.append(linearity_percent(track, truths, config, move * 1e-3))
-    figures['table2_runs'] = len(runs)
-    figures['table2_max_error_mm'] = max(max_errors) * 1e3
-    figures['table2_mean_error_mm'] = float(np.max(np.abs(mean_errors))) * 1e3
-    figures['table2_std_mm'] = max(std_errors) * 1e3
-    if linearity:
-        figures['linearity_percent'] = max(linearity)
-    config = load_scenario('motion_table2_300mm_10mmps')
-    chirps = Simulator(config).config.chirps_per_frame
-    figures['tracker_chirps_per_s'] = chirps / float(np.median(seconds_per_frame))
-    profile, truths, radar, _ = track_scenario(load_scenario('five_phase_velocity'))
-    error = evaluate.motion_error(profile, truths, radar.chirp_start_times_s, window_s)
-    figures['profile_max_velocity_error_mm_s'] = error.max_velocity_error_mps * 1e3
-    figures['profile_velocity_std_mm_s'] = error.velocity_error_std_mps * 1e3
-    figures['profile_max_displacement_error_mm'] = error.max_displacement_error_m * 1e3
+    """The motion paper's Table 2 runs and the Fig 9-10 velocity profile: the runs of the
+    tracking section (bench_tracking.paper_runs, made once per process, the runner and
+    metrics of core/offline/motion_accuracy.py), so each row has the one figure."""
+    runs = paper_runs(quick)
+    summary = runs.table2_summary
+    figures: dict[str, float] = {
+        'table2_runs': summary.runs,
+        'table2_max_error_mm': summary.max_error_m * 1e3,
+        'table2_mean_error_mm': summary.max_abs_mean_error_m * 1e3,
+        'table2_std_mm': summary.max_error_std_m * 1e3,
+        'linearity_percent': summary.max_linearity_percent,
+        'tracker_chirps_per_s': runs.chirps_per_frame / float(np.median(runs.tracker_seconds)),
+    }
+    profile = runs.profile.get('difference')
+    if profile is not None:
+        figures['profile_max_velocity_error_mm_s'] = profile.max_velocity_error_mps * 1e3
+        figures['profile_velocity_std_mm_s'] = profile.velocity_error_std_mps * 1e3
+        figures['profile_max_displacement_error_mm'] = profile.max_error_m * 1e3
     return figures
 
 
@@ -384,19 +324,22 @@ ROWS = [
     Row('Table 2: max displacement error', '0.27 mm', 'tracking.table2_max_error_mm',
         lambda f: f'{f["tracking.table2_max_error_mm"]:.4f} mm (every chirp of '
                   f'{f["tracking.table2_runs"]:.0f} runs)',
-        '300/400/500 mm at 10/20/30 mm/s from 1.5 m, interferer 0.5, -20 dBW (24 GHz)'),
+        '`motion_table2_*` scenes: 300/400/500 mm at 10/20/30 mm/s from 1.5 m (known start), '
+        'interferer 0.5, -20 dBW (24 GHz)'),
     Row('Table 2: mean error', 'within +-0.1 mm', 'tracking.table2_mean_error_mm',
         lambda f: f'within +-{f["tracking.table2_mean_error_mm"]:.4f} mm', 'same runs'),
     Row('Table 2: standard deviation', '<= 0.15 mm', 'tracking.table2_std_mm',
         lambda f: f'<= {f["tracking.table2_std_mm"]:.4f} mm', 'same runs'),
     Row('Linearity over 500 mm', '0.05 % (0.25 mm)', 'tracking.linearity_percent',
-        lambda f: f'{f["tracking.linearity_percent"]:.5f} %',
-        'max deviation from the least-squares line, 500 mm runs'),
+        lambda f: f'{f["tracking.linearity_percent"]:.5f} % (worst run)',
+        'largest deviation from the least-squares line of measured against true displacement, '
+        'in % of the 500 mm range, every valid chirp of each run'),
     Row('Velocity profile: max velocity error', '1.11 mm/s (std 0.31 mm/s)',
         'tracking.profile_max_velocity_error_mm_s',
         lambda f: f'{f["tracking.profile_max_velocity_error_mm_s"]:.3f} mm/s (std '
                   f'{f["tracking.profile_velocity_std_mm_s"]:.3f} mm/s)',
-        'Fig 9-10 five-phase profile, Delta t = 0.3 s, truth over the same window'),
+        '`five_phase_velocity` scene (Fig 9-10), Delta t = 0.3 s, difference method, against '
+        'the truth\'s mean over the same window'),
     Row('Velocity profile: max displacement error', '0.29 mm',
         'tracking.profile_max_displacement_error_mm',
         lambda f: f'{f["tracking.profile_max_displacement_error_mm"]:.4f} mm', 'same run'),
@@ -450,7 +393,9 @@ class PapersSection(Section):
             table, '',
             'Tracking errors here are over every published chirp of a run against the '
             'simulated truth (the paper measured the end point of each move 20 times with a '
-            'stage); displacement is compared from the track\'s first output.', '',
+            'stage); displacement is compared from the track\'s origin (its first chirp, the '
+            'start range being known, as in the paper). The tracking rows are the runs of the '
+            '"Tracking (ETBF)" section, measured once.', '',
             '### Scaling', '',
         ]
         if curves:

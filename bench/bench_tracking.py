@@ -12,22 +12,34 @@ profile, a bin change, a vibration (ETBF vs plain atan2), all with the paper's i
 
 from __future__ import annotations
 
+import functools
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
 from bench.common import BenchContext, Section, markdown_table, median_seconds
 from fmcw_radar.core.config import SPEED_OF_LIGHT
+from fmcw_radar.core.offline.motion_accuracy import (
+    PROFILE_SCENARIO,
+    TABLE2_RUNS,
+    MotionAccuracy,
+    Table2Figures,
+    accuracy,
+    paper_params,
+    table2_figures,
+    table2_scenario,
+    track_scenario,
+)
 from fmcw_radar.core.simulation import (
-    MotionSegment,
     Noise,
     Reflector,
     Scenario,
     Simulator,
     Target,
     Vibration,
+    load_scenario,
 )
-from fmcw_radar.core.simulation.motion import MotionProfile
 from fmcw_radar.core.tracking import (
     Tracker,
     TrackingParams,
@@ -39,9 +51,8 @@ from fmcw_radar.core.tracking import (
 COMMAND = 'python -m bench.run_all --only tracking'
 INTERFERER = (Reflector(range_m=3.2, amplitude=0.5),)
 NOISE = Noise(power_dbw=-20.0)
-TABLE2 = [(move, speed) for move in (300, 400, 500) for speed in (10, 20, 30)]
-FIVE_PHASES = (MotionSegment(3.0, 0.010), MotionSegment(8.0, 0.0), MotionSegment(3.0, -0.010),
-               MotionSegment(5.0, 0.0, velocity_mps=0.0), MotionSegment(6.0, -0.005))
+#: Where the Table 2 plate starts (FFT-peak ranging searches around it).
+START_RANGE_M = 1.5
 
 
 def fft_peak_ranges(samples: np.ndarray, config, around_m: float, pad: int = 4,
@@ -96,69 +107,110 @@ def track(sim, frames, params: TrackingParams):
     return tracker, np.asarray(seconds), series
 
 
+class FftPeakBaseline:
+    """FFT-peak ranging of channel 0 on each frame the runner sees, timed, with the truth."""
+
+    def __init__(self, config, seconds: list[float]) -> None:
+        self.config = config
+        self.seconds = seconds
+        self.ranges: list[np.ndarray] = []
+        self.truths: list[np.ndarray] = []
+
+    def __call__(self, frame, truth) -> None:
+        start = time.perf_counter()
+        self.ranges.append(fft_peak_ranges(frame.samples[:, 0, :], self.config, START_RANGE_M))
+        self.seconds.append(time.perf_counter() - start)
+        self.truths.append(truth.range_m[0, :, 0])
+
+    def max_error_m(self) -> float:
+        """Largest displacement error since the first chirp (m)."""
+        measured, true = np.concatenate(self.ranges), np.concatenate(self.truths)
+        return float(np.max(np.abs((measured - measured[0]) - (true - true[0]))))
+
+
+@dataclass(frozen=True)
+class PaperRuns:
+    """The motion paper's runs through the tracker (core/offline/motion_accuracy.py), once per
+    benchmark process: bench_report quotes these same runs, so every figure has one value.
+
+    Attributes
+    ----------
+    table2 : dict
+        (move mm, speed mm/s) -> the run's :class:`MotionAccuracy`.
+    table2_summary : Table2Figures
+    fft_peak_max_error_m : dict
+        (move, speed) -> FFT-peak ranging's max displacement error on the same frames (m).
+    tracker_seconds, fft_seconds : list of float
+        Seconds per frame of the tracker (after the first two frames of each run) and of
+        FFT-peak ranging.
+    chirps_per_frame : int
+    profile : dict
+        Velocity method -> the five-phase profile run's :class:`MotionAccuracy` (empty in a
+        quick run).
+    """
+
+    table2: dict[tuple[int, int], MotionAccuracy]
+    table2_summary: Table2Figures
+    fft_peak_max_error_m: dict[tuple[int, int], float]
+    tracker_seconds: list[float]
+    fft_seconds: list[float]
+    chirps_per_frame: int
+    profile: dict[str, MotionAccuracy]
+
+
+@functools.cache
+def paper_runs(quick: bool) -> PaperRuns:
+    """Table 2 (the three 500 mm runs when quick) and the five-phase profile, both velocity
+    methods, with FFT-peak ranging on the Table 2 frames as the baseline."""
+    table2, fft_errors = {}, {}
+    seconds: list[float] = []
+    fft_seconds: list[float] = []
+    chirps = 0
+    for move, speed in (TABLE2_RUNS[-3:] if quick else TABLE2_RUNS):
+        scenario = load_scenario(table2_scenario(move, speed))
+        baseline = FftPeakBaseline(Simulator(scenario).config, fft_seconds)
+        run = track_scenario(scenario, on_frame=baseline)
+        table2[(move, speed)] = accuracy(run)
+        seconds.extend(run.seconds_per_frame[2:])
+        chirps = run.chirps_per_frame
+        fft_errors[(move, speed)] = baseline.max_error_m()
+    profile = {}
+    if not quick:
+        scenario = load_scenario(PROFILE_SCENARIO)
+        for method in ('difference', 'slope'):
+            params = paper_params(scenario, TrackingParams(velocity_method=method))
+            profile[method] = accuracy(track_scenario(scenario, params))
+    return PaperRuns(table2, table2_figures(list(table2.values())), fft_errors, seconds,
+                     fft_seconds, chirps, profile)
+
+
 def table2(quick: bool) -> tuple[list[list], dict[str, float], list[float], list[float]]:
-    rows, max_err, mean_err, std_err, linear, fft_err = [], [], [], [], [], []
-    seconds, fft_seconds = [], []
-    for move, speed in (TABLE2[-3:] if quick else TABLE2):
-        move_s = move / speed
-        segments = (MotionSegment(0.5, velocity_mps=0.0),
-                    MotionSegment(move_s, velocity_mps=speed * 1e-3),
-                    MotionSegment(0.5, velocity_mps=0.0))
-        sim, frames, truths = simulate((Target(range_m=1.5, segments=segments),),
-                                       move_s + 1.0, seed=move + speed)
-        _, per_frame, series = track(sim, frames, TrackingParams(initial_ranges_m=(1.5,)))
-        seconds.extend(per_frame[2:])
-        truth = np.concatenate([t.displacement_m[0, :, 0] for t in truths])
-        ok = np.isfinite(series['displacement_m'])
-        error = series['displacement_m'][ok] - truth[ok]
-        t = series['times_s']
-        moving = ok & (t > 0.8) & (t < 0.5 + move_s - 0.3)
-        line = np.polyval(np.polyfit(t[moving], series['displacement_m'][moving], 1), t[moving])
-        # Max deviation from the line in % of the paper's 500 mm measurement range.
-        linearity = np.max(np.abs(series['displacement_m'][moving] - line)) / 0.5 * 100
-        # FFT-peak ranging of the same frames (one channel).
-        ranges = []
-        for frame in frames:
-            start = time.perf_counter()
-            ranges.append(fft_peak_ranges(frame.samples[:, 0, :], sim.config, 1.5))
-            fft_seconds.append(time.perf_counter() - start)
-        fft_displacement = np.concatenate(ranges)
-        fft_error = (fft_displacement - fft_displacement[0]) - truth
-        max_err.append(np.max(np.abs(error)))
-        mean_err.append(np.mean(error))
-        std_err.append(np.std(error))
-        linear.append(linearity)
-        fft_err.append(np.max(np.abs(fft_error)))
-        rows.append([f'{move} mm at {speed} mm/s', f'{ok.mean():.3f}', max_err[-1] * 1e3,
-                     mean_err[-1] * 1e3, std_err[-1] * 1e3, linearity, fft_err[-1] * 1e3])
+    runs = paper_runs(quick)
+    rows = [[f'{move} mm at {speed} mm/s', f'{a.valid_share:.3f}', a.max_error_m * 1e3,
+             a.mean_error_m * 1e3, a.error_std_m * 1e3, a.linearity_percent,
+             runs.fft_peak_max_error_m[(move, speed)] * 1e3]
+            for (move, speed), a in runs.table2.items()]
+    summary = runs.table2_summary
     figures = {
-        'tracking.table2_runs': len(rows),
-        'tracking.table2_max_error_mm': max(max_err) * 1e3,
-        'tracking.max_error_mm': max(max_err) * 1e3,
-        'tracking.table2_mean_error_mm': float(np.max(np.abs(mean_err))) * 1e3,
-        'tracking.table2_std_mm': max(std_err) * 1e3,
-        'tracking.linearity_percent': max(linear),
-        'tracking.fft_peak_max_error_mm': max(fft_err) * 1e3,
+        'tracking.table2_runs': summary.runs,
+        'tracking.table2_max_error_mm': summary.max_error_m * 1e3,
+        'tracking.max_error_mm': summary.max_error_m * 1e3,
+        'tracking.table2_mean_error_mm': summary.max_abs_mean_error_m * 1e3,
+        'tracking.table2_std_mm': summary.max_error_std_m * 1e3,
+        'tracking.linearity_percent': summary.max_linearity_percent,
+        'tracking.fft_peak_max_error_mm': max(runs.fft_peak_max_error_m.values()) * 1e3,
     }
-    return rows, figures, seconds, fft_seconds
+    return rows, figures, runs.tracker_seconds, runs.fft_seconds
 
 
 def velocity_profile() -> dict[str, float]:
-    target = Target(range_m=1.5, segments=FIVE_PHASES)
-    sim, frames, truths = simulate((target,), 25.0, seed=2)
+    profile = paper_runs(False).profile
     figures = {}
-    profile = MotionProfile.from_target(target)
-    truth = np.concatenate([t.displacement_m[0, :, 0] for t in truths])
-    for method in ('difference', 'slope'):
-        _, _, series = track(sim, frames, TrackingParams(initial_ranges_m=(1.5,),
-                                                         velocity_method=method))
-        ok = np.isfinite(series['velocity_mps'])
-        error = series['velocity_mps'][ok] - profile.velocity_mps(series['velocity_times_s'][ok])
-        figures[f'tracking.velocity_{method}_max_error_mmps'] = float(np.max(np.abs(error))) * 1e3
-        figures[f'tracking.velocity_{method}_std_mmps'] = float(np.std(error)) * 1e3
-        valid = np.isfinite(series['displacement_m'])
-        figures['tracking.profile_max_displacement_error_mm'] = float(
-            np.max(np.abs(series['displacement_m'][valid] - truth[valid]))) * 1e3
+    for method, figure in profile.items():
+        figures[f'tracking.velocity_{method}_max_error_mmps'] = figure.max_velocity_error_mps * 1e3
+        figures[f'tracking.velocity_{method}_std_mmps'] = figure.velocity_error_std_mps * 1e3
+    # Displacement does not depend on the velocity method.
+    figures['tracking.profile_max_displacement_error_mm'] = profile['difference'].max_error_m * 1e3
     figures['tracking.velocity_max_error_mmps'] = \
         figures['tracking.velocity_difference_max_error_mmps']
     figures['tracking.velocity_std_mmps'] = figures['tracking.velocity_difference_std_mmps']
@@ -281,8 +333,14 @@ def run(context: BenchContext) -> Section:
         f'{dft_s / rfft_s:.2f}x the time of the FFT (O(N) per bin against O(N log N)), the '
         'rest is the ellipse fit, phase and bookkeeping per frame. It resolves micrometres '
         'where FFT-peak ranging resolves centimetres (last column below).',
-        'Accuracy against the simulator truth (start 1500 mm, interferer 0.5 at 3.2 m, '
-        '-20 dBW noise, every valid chirp):', accuracy,
+        'Accuracy against the simulator truth: the shipped scenes '
+        '`config/scenarios/motion_table2_<D>mm_<V>mmps.yaml` (start 1500 mm known to the '
+        'tracker, 1 s rest, the move, 2 s rest, interferer 0.5 at 1.5 m, -20 dBW noise), every '
+        'valid chirp, through the runner and metrics of `core/offline/motion_accuracy.py` (the '
+        'ones the tests and "Papers vs this package" use). Linearity: the largest deviation '
+        'from the least-squares line of measured against true displacement, in % of the '
+        'paper\'s 500 mm range. Five-phase velocity: against the truth\'s mean over the same '
+        '0.3 s window, at its centre.', accuracy,
         markdown_table(['other scenes', 'value'], extra) if extra else '',
     ])
     return Section('Tracking (ETBF)', body, COMMAND, figures, order=40)

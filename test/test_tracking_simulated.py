@@ -12,15 +12,16 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from fmcw_radar.core.offline import motion_accuracy
 from fmcw_radar.core.simulation import (
     Adc,
-    MotionSegment,
     Noise,
     Reflector,
     Scenario,
     Simulator,
     Target,
     Vibration,
+    load_scenario,
 )
 from fmcw_radar.core.simulation.motion import MotionProfile
 from fmcw_radar.core.tracking import (
@@ -94,66 +95,71 @@ def run_scene(targets: tuple[Target, ...], duration_s: float, params: TrackingPa
     return runs, sim
 
 
-def linearity_percent(run: Run, start_s: float, stop_s: float,
-                      full_scale_m: float = 0.5) -> float:
-    """Max deviation from the least-squares line over the constant-velocity move, in % of the
-    measurement range (the paper's 500 mm full scale)."""
-    inside = run.valid & (run.times >= start_s) & (run.times <= stop_s)
-    t, d = run.times[inside], run.displacement[inside]
-    line = np.polyval(np.polyfit(t, d, 1), t)
-    return float(np.max(np.abs(d - line)) / full_scale_m * 100)
-
-
 # ---- paper B, Table 2: 1500 mm start, 300 / 400 / 500 mm at 10 / 20 / 30 mm/s ----------------
-@pytest.mark.parametrize('distance_mm', [300, 400, 500])
-@pytest.mark.parametrize('speed_mmps', [10, 20, 30])
+# The shipped scenes (config/scenarios/motion_table2_*: 1 s rest, the move, 2 s rest, interferer
+# 0.5 at the start range), the runner and the metrics of core/offline/motion_accuracy.py: the
+# same figures bench_tracking and bench_report publish.
+@pytest.mark.parametrize('move_mm, speed_mmps', motion_accuracy.TABLE2_RUNS)
 @pytest.mark.parametrize('window', ['hann', 'rect'])
-def test_table2_runs(distance_mm: int, speed_mmps: int, window: str) -> None:
+def test_table2_runs(move_mm: int, speed_mmps: int, window: str) -> None:
     """Hann (the default) and the paper's rectangle (a markedly elliptic trajectory at bin 2:
     the negative-frequency half leaks 14 % into it, so the ellipse correction matters)."""
-    distance, speed = distance_mm * 1e-3, speed_mmps * 1e-3
-    move_s = distance / speed
-    rest_s = 0.5
-    segments = (MotionSegment(rest_s, velocity_mps=0.0), MotionSegment(move_s, velocity_mps=speed),
-                MotionSegment(0.5, velocity_mps=0.0))
-    runs, _ = run_scene((Target(range_m=1.5, segments=segments),), rest_s + move_s + 0.5,
-                        TrackingParams(initial_ranges_m=(1.5,), window=window),
-                        seed=distance_mm + speed_mmps)
-    run = runs[0]
+    scenario = load_scenario(motion_accuracy.table2_scenario(move_mm, speed_mmps))
+    rest_s = scenario.targets[0].segments[0].duration_s
+    run = motion_accuracy.track_scenario(
+        scenario, motion_accuracy.paper_params(scenario, TrackingParams(window=window)))
     # Valid from the first half second of motion on (the ellipse is located), to the end.
-    assert np.all(run.valid[run.times > rest_s + 0.5])
-    error = run.error
-    assert np.max(np.abs(error)) <= 0.05e-3, f'max error {np.max(np.abs(error)) * 1e3:.4f} mm'
-    assert abs(np.mean(error)) <= 0.02e-3, f'mean error {np.mean(error) * 1e3:.4f} mm'
+    assert np.all(run.valid[run.times_s > rest_s + 0.5])
+    figures = motion_accuracy.accuracy(run)
+    assert figures.max_error_m <= 0.05e-3, f'max error {figures.max_error_m * 1e3:.4f} mm'
+    assert abs(figures.mean_error_m) <= 0.02e-3, f'mean error {figures.mean_error_m * 1e3:.4f} mm'
     # Final displacement = the move, and the absolute range follows the target.
-    assert run.displacement[-1] == pytest.approx(distance, abs=0.05e-3)
-    assert np.nanmax(np.abs(run.range_m - run.true_range)) < 0.1e-3
-    linearity = linearity_percent(run, rest_s + 0.3, rest_s + move_s - 0.3)
-    assert linearity <= 0.01, f'linearity {linearity:.4f} %'
+    assert figures.final_displacement_m == pytest.approx(move_mm * 1e-3, abs=0.05e-3)
+    assert figures.true_final_displacement_m == pytest.approx(move_mm * 1e-3, abs=1e-9)
+    assert figures.max_range_error_m < 0.1e-3
+    assert figures.linearity_percent <= 0.01, f'linearity {figures.linearity_percent:.4f} %'
+
+
+def test_linearity_is_the_deviation_from_the_best_line_in_percent_of_500_mm() -> None:
+    """The metric itself, on a run whose measured displacement is made up: a 1 % scale error
+    is a straight line (linearity 0), a bow of 0.25 mm is the paper's 0.05 %."""
+    true = np.linspace(0.0, 0.5, 501)
+    bow = 0.25e-3 * (1 - (2 * true / 0.5 - 1) ** 2)       # 0 at the ends, 0.25 mm mid-way
+    nan = np.full(true.size, np.nan)
+
+    def run_of(measured: np.ndarray) -> motion_accuracy.TrackedRun:
+        return motion_accuracy.TrackedRun(
+            name='made up', times_s=true / 0.01, displacement_m=measured, velocity_mps=nan,
+            velocity_times_s=nan, range_m=1.5 + measured, range_bin=np.zeros(true.size, int),
+            target=0, true_range_m=1.5 + true, true_velocity_mps=nan, reasons=(),
+            seconds_per_frame=np.zeros(0), chirps_per_frame=64)
+
+    assert motion_accuracy.linearity_percent(run_of(1.01 * true + 1e-3)) < 1e-9
+    # The best line through a parabola leaves 2/3 of its height at the middle, 1/3 at the ends.
+    bowed = motion_accuracy.linearity_percent(run_of(true + bow))
+    assert bowed == pytest.approx(0.05 * 2 / 3, rel=0.02)
+    assert np.max(np.abs(motion_accuracy.displacement_error_m(run_of(true + bow)))) == \
+        pytest.approx(0.25e-3)
 
 
 # ---- Fig 9-10: five-phase velocity profile, Delta t = 0.3 s ------------------------------
-FIVE_PHASES = (MotionSegment(3.0, 0.010), MotionSegment(8.0, 0.0), MotionSegment(3.0, -0.010),
-               MotionSegment(5.0, 0.0, velocity_mps=0.0), MotionSegment(6.0, -0.005))
-
-
 @pytest.mark.parametrize('method', ['difference', 'slope'])
 def test_five_phase_velocity_profile(method: str) -> None:
-    target = Target(range_m=1.5, segments=FIVE_PHASES)
-    runs, _ = run_scene((target,), 25.0, TrackingParams(
-        initial_ranges_m=(1.5,), velocity_window_s=0.3, velocity_method=method), seed=2)
-    run = runs[0]
-    assert run.valid.mean() > 0.98
-    assert np.max(np.abs(run.error)) <= 0.1e-3
-    profile = MotionProfile.from_target(target)
-    ok = np.isfinite(run.velocity)
+    scenario = load_scenario(motion_accuracy.PROFILE_SCENARIO)
+    params = motion_accuracy.paper_params(scenario, TrackingParams(velocity_window_s=0.3,
+                                                                   velocity_method=method))
+    run = motion_accuracy.track_scenario(scenario, params)
+    figures = motion_accuracy.accuracy(run)
+    assert figures.valid_share > 0.98
+    assert figures.max_error_m <= 0.1e-3
+    ok = np.isfinite(run.velocity_mps)
     assert ok.mean() > 0.97
-    # The window's mean velocity is compared with the truth at the window's centre.
-    velocity_error = run.velocity[ok] - profile.velocity_mps(run.velocity_times[ok])
-    assert np.max(np.abs(velocity_error)) <= 0.5e-3, \
-        f'max velocity error {np.max(np.abs(velocity_error)) * 1e3:.3f} mm/s'
+    # Against the truth's mean over the same window, at the window's centre.
+    assert figures.max_velocity_error_mps <= 0.5e-3, \
+        f'max velocity error {figures.max_velocity_error_mps * 1e3:.3f} mm/s'
     # Stamped at the window's end instead, the lag of Delta t / 2 at 10 mm/s^2 shows.
-    lagged = run.velocity[ok] - profile.velocity_mps(run.times[ok])
+    profile = MotionProfile.from_target(scenario.targets[0])
+    lagged = run.velocity_mps[ok] - profile.velocity_mps(run.times_s[ok])
     assert np.max(np.abs(lagged)) > 1.0e-3
 
 
