@@ -10,8 +10,9 @@ from typing import Literal
 import numpy as np
 import pytest
 import rclpy
+from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType
-from rclpy.parameter import Parameter
+from rclpy.parameter import Parameter, get_parameter_value
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
 from fmcw_radar.core.config import ConfigError, load_radar_config, spec
@@ -129,6 +130,10 @@ def test_rep_2003_profiles_and_overrides() -> None:
     assert subscriber_qos().reliability == ReliabilityPolicy.BEST_EFFORT
     assert subscriber_qos().history == HistoryPolicy.KEEP_LAST and subscriber_qos().depth == 5
     assert publisher_qos().history == HistoryPolicy.KEEP_LAST and publisher_qos().depth == 10
+    # Stated explicitly: the middleware's writer default (Fast DDS) would be transient local.
+    assert publisher_qos().durability == DurabilityPolicy.VOLATILE
+    assert publisher_qos().reliability == ReliabilityPolicy.RELIABLE
+    assert subscriber_qos().durability == DurabilityPolicy.VOLATILE
     latched = config_qos()
     assert latched.durability == DurabilityPolicy.TRANSIENT_LOCAL and latched.depth == 1
     assert latched.reliability == ReliabilityPolicy.RELIABLE
@@ -168,6 +173,8 @@ class Example:
     fov_deg: float = field(default=60.0, metadata=spec('field of view', gt=0.0, max=180.0))
     start_m: float | None = field(default=None, metadata=spec('start', gt=0.0, unit='m'))
     ranges_m: tuple[float, ...] = field(default=(), metadata=spec('ranges', unit='m'))
+    channels: tuple[int, ...] = field(default=(0,), metadata=spec('channels; empty: all'))
+    labels: tuple[str, ...] = field(default=('a',), metadata=spec('labels'))
     window: Window = field(default_factory=Window, metadata=spec('window'))
 
     def validate(self, prefix: str) -> None:
@@ -177,8 +184,8 @@ class Example:
 
 def test_parameter_specs_follow_the_field_metadata() -> None:
     specs = {s.name: s for s in parameter_specs(Example, 'ex', read_only=['window.kind'])}
-    assert set(specs) == {'ex.count', 'ex.fov_deg', 'ex.start_m', 'ex.ranges_m',
-                          'ex.window.kind', 'ex.window.length_s'}
+    assert set(specs) == {'ex.count', 'ex.fov_deg', 'ex.start_m', 'ex.ranges_m', 'ex.channels',
+                          'ex.labels', 'ex.window.kind', 'ex.window.length_s'}
     count = specs['ex.count'].descriptor
     assert count.type == ParameterType.PARAMETER_INTEGER
     assert (count.integer_range[0].from_value, count.integer_range[0].to_value) == (1, 9)
@@ -215,6 +222,60 @@ def test_section_parameters_validate_updates(ros) -> None:
         assert not result.successful and 'ex.start_m' in result.reason
     finally:
         node.destroy_node()
+
+
+def as_ros2_param_set(name: str, text: str) -> Parameter:
+    """The parameter ``ros2 param set NODE name text`` sends, as the service hands it over."""
+    return Parameter.from_parameter_msg(ParameterMsg(name=name, value=get_parameter_value(text)))
+
+
+def test_array_parameters_are_settable_as_ros2_param_sends_them(ros) -> None:
+    node = rclpy.create_node('params_arrays')
+    try:
+        section = SectionParameters(node, Example, 'ex')
+        # Never left unset: the empty default is an empty DOUBLE_ARRAY.
+        empty = node.get_parameter('ex.ranges_m')
+        assert empty.type_ == Parameter.Type.DOUBLE_ARRAY and list(empty.value) == []
+        for name, text, expected in (
+                ('ex.channels', '[1, 2]', (1, 2)),            # INTEGER_ARRAY (array.array)
+                ('ex.ranges_m', '[1.5, 2.5]', (1.5, 2.5)),    # DOUBLE_ARRAY
+                ('ex.ranges_m', '[3, 4]', (3.0, 4.0)),        # integers where doubles go
+                ('ex.labels', '[b, c]', ('b', 'c')),          # STRING_ARRAY
+                ('ex.channels', '[]', ()),                    # empty: arrives as BOOL_ARRAY
+                ('ex.labels', '[]', ()),
+                ('ex.ranges_m', '[]', ())):
+            parameter = as_ros2_param_set(name, text)
+            result = node.set_parameters([parameter])[0]
+            assert result.successful, (name, text, result.reason)
+            assert getattr(section.value, name.split('.')[1]) == expected
+            stored = node.get_parameter(name)
+            assert stored.type_.value == section.specs[name].descriptor.type
+            assert list(stored.value) == list(expected)
+        result = node.set_parameters([Parameter('ex.channels', value=array.array('q', [3]))])[0]
+        assert result.successful and section.value.channels == (3,)
+        result = node.set_parameters([as_ros2_param_set('ex.channels', '[a]')])[0]
+        assert not result.successful and 'Wrong parameter type' in result.reason
+    finally:
+        node.destroy_node()
+
+
+def test_empty_lists_from_a_parameters_file_are_stored_empty(ros, tmp_path) -> None:
+    # rcl parses `[]` in a parameters file (or `-p name:=[]`) as an untyped, unset value.
+    params = tmp_path / 'params.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    ex:\n      channels: []\n'
+                      '      ranges_m: []\n')
+    context = rclpy.Context()
+    rclpy.init(context=context, args=['--ros-args', '--params-file', str(params)])
+    node = rclpy.create_node('params_file', context=context)
+    try:
+        section = SectionParameters(node, Example, 'ex')
+        assert section.value.channels == () and section.value.ranges_m == ()
+        for name in ('ex.channels', 'ex.ranges_m'):
+            value = node.get_parameter(name)
+            assert value.type_ != Parameter.Type.NOT_SET and list(value.value) == []
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
 
 
 def test_section_parameters_reject_bad_start_up_values(ros) -> None:

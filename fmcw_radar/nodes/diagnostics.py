@@ -26,6 +26,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
 from fmcw_radar.nodes.messages import ns_to_stamp
+from fmcw_radar.nodes.qos import diagnostics_qos
 
 # Levels as ints (the message constants are single bytes).
 OK = 0
@@ -83,7 +84,8 @@ class DiagnosticsPublisher:
         self._latencies: deque[float] = deque(maxlen=LATENCY_WINDOW)
         self._values: dict[str, str] = {}
         self._conditions: dict[str, tuple[int, str]] = {}
-        self._publisher = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._publisher = node.create_publisher(DiagnosticArray, '/diagnostics',
+                                                 diagnostics_qos())
         self._timer = node.create_timer(period_s, self.publish)
         self.last_status: DiagnosticStatus | None = None
 

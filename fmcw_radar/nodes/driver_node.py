@@ -20,10 +20,12 @@ decoding, reconnecting and pacing live in the ROS-free ``fmcw_radar.core.device`
 
 from __future__ import annotations
 
+import threading
 import time
 from typing import Any
 
 import numpy as np
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
 from sensor_msgs.msg import Image
 from std_msgs.msg import String
@@ -49,6 +51,8 @@ class DriverNode(Node):
 
     def __init__(self, node_name: str = 'driver_node', **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
+        #: Set when the node is being destroyed: the source thread publishes no more.
+        self._closing = threading.Event()
         read_only = [spec.name for spec in parameter_specs(DriverSettings, '')]
         self.settings: DriverSettings = SectionParameters(
             self, DriverSettings, '', read_only=read_only).value
@@ -135,6 +139,8 @@ class DriverNode(Node):
         return '16SC2' if np.iscomplexobj(frame.samples) else '16SC1'
 
     def _publish(self, frame: RadarFrame) -> None:
+        if self._closing.is_set():
+            return  # shutting down: the source is being stopped
         started = time.monotonic()
         self.diagnostics.input_received()
         try:
@@ -146,7 +152,12 @@ class DriverNode(Node):
             self.get_logger().warning(f'frame {frame.sequence} not published: {error}',
                                       throttle_duration_sec=5.0)
             return
-        self.frames_publisher.publish(message)
+        try:
+            self.frames_publisher.publish(message)
+        except RCLError:
+            if not self.context.ok():
+                return  # the context was shut down under us (rclpy.shutdown elsewhere)
+            raise
         self.diagnostics.output_published()
         self.diagnostics.latency(time.monotonic() - started)
 
@@ -192,6 +203,8 @@ class DriverNode(Node):
                 diagnostics.set_condition('source', WARN, 'source ended (end of the bag)')
 
     def destroy_node(self) -> None:
+        """Stop the source (no publish after this), then destroy the node."""
+        self._closing.set()
         self.source.stop()
         super().destroy_node()
 

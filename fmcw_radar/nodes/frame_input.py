@@ -293,33 +293,58 @@ class FrameConsumerNode(Node, Generic[P]):
         super().destroy_node()
 
 
-def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Run a node until shutdown (Ctrl-C or ``rclpy.shutdown``); return the exit status.
+#: Longest wait of the executor between two looks at the stop request (s).
+_SPIN_PERIOD_S = 0.1
 
-    A ConfigError while starting (bad parameters, a preset that does not exist) is printed and
-    returns 2, like the command line.
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """Run a node until SIGINT, SIGTERM or ``rclpy.shutdown``; return the exit status.
+
+    The signals only ask the node to stop: the executor finishes its callback, then the node
+    is destroyed (its worker and source threads stopped) while the ROS context is still valid,
+    and only then is the context shut down. rclpy's own handlers would shut the context down
+    inside the signal handler, so that a source thread's next ``publish`` fails ("publisher's
+    context is invalid"), and raise KeyboardInterrupt wherever the main thread happens to be
+    (in ``destroy_node`` when a terminal and ``ros2 launch`` each send SIGINT). Repeated
+    signals are harmless, and ignored once the node is destroyed (until the process exits:
+    this is meant for an executable's ``main``). A ConfigError while starting (bad parameters,
+    a preset that does not exist) is printed and returns 2, like the command line.
     """
+    import signal
     import sys
 
     import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
     pin_mmap_threshold()  # frame-sized buffers back to the system when freed (memory.py)
-    rclpy.init(args=args)
+    stop = threading.Event()
+    for number in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(number, lambda *_: stop.set())
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
+    executor = SingleThreadedExecutor()
     try:
         node = factory()
-        rclpy.spin(node)
-    except (ConfigError, FrameError) as error:
+        executor.add_node(node)
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=_SPIN_PERIOD_S)
+    except (ConfigError, FrameError, InvalidParameterTypeException,
+            InvalidParameterValueException) as error:
         print(f'error: {error}', file=sys.stderr)
         return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     finally:
+        executor.shutdown(timeout_sec=1.0)
         if node is not None:
             node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        rclpy.try_shutdown()
+        # Python resets its own handlers to the default at exit, and a signal then (launch's
+        # SIGINT after the terminal's) would end the process by signal: ignore them from here.
+        for number in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(number, signal.SIG_IGN)
     return 0
 
 

@@ -19,10 +19,20 @@ side, as in YAML; the section converts them once, when built.
 (so cross-field checks run too) and installs an on-set-parameters callback that builds the
 candidate section first: an update that fails validation is rejected with the ConfigError as the
 reason and the old values stay; a valid one is handed to ``on_change`` before ROS stores it.
+
+List fields are typed array parameters (INTEGER_ARRAY, DOUBLE_ARRAY, ...), settable at run time
+exactly as ``ros2 param set`` sends them: rclpy hands the values over as ``array.array``, and
+``"[]"`` arrives as an empty BOOL_ARRAY, both normalised to the declared type. An empty list
+(``tracking.initial_ranges_m: []``, "automatic") is held as an empty array of the declared type,
+never left unset: rcl's YAML parser turns ``[]`` in a parameters file or a ``-p`` argument into
+an untyped NOT_SET value, and rclpy types an empty default as a byte array, so an empty list is
+declared typed and then given its empty value. ``ros2 param get`` then prints the empty list,
+and ``ros2 param dump`` writes ``[]``, which loads back as the same empty list.
 """
 
 from __future__ import annotations
 
+import array
 import dataclasses
 import math
 import types
@@ -62,12 +72,14 @@ _ARRAY_TYPES = {
     float: ParameterType.PARAMETER_DOUBLE_ARRAY,
     str: ParameterType.PARAMETER_STRING_ARRAY,
 }
-_UNSET_TYPES = {
+#: Array parameter types, as rclpy's Parameter.Type (to declare a typed, still empty array).
+_ARRAY_PARAMETER_TYPES = {
     ParameterType.PARAMETER_BOOL_ARRAY: Parameter.Type.BOOL_ARRAY,
     ParameterType.PARAMETER_INTEGER_ARRAY: Parameter.Type.INTEGER_ARRAY,
     ParameterType.PARAMETER_DOUBLE_ARRAY: Parameter.Type.DOUBLE_ARRAY,
     ParameterType.PARAMETER_STRING_ARRAY: Parameter.Type.STRING_ARRAY,
 }
+_ARRAY_VALUE_TYPES = {*_ARRAY_PARAMETER_TYPES.values(), Parameter.Type.BYTE_ARRAY}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -259,15 +271,27 @@ class SectionParameters(Generic[T]):
         self.on_change = on_change
         self.specs = {spec.name: spec for spec in parameter_specs(cls, section, read_only)}
         for spec in self.specs.values():
-            value = spec.default
-            if value is None:
-                value = None if spec.descriptor.dynamic_typing else \
-                    _UNSET_TYPES.get(spec.descriptor.type)
-            elif isinstance(value, list) and not value:
-                value = _UNSET_TYPES[spec.descriptor.type]
-            node.declare_parameter(spec.name, value, spec.descriptor)
+            self._declare(spec)
         self.value: T = self.build(self._current())
+        node.add_pre_set_parameters_callback(self._normalise)
         node.add_on_set_parameters_callback(self._on_set)
+
+    def _declare(self, spec: ParameterSpec) -> None:
+        """Declare one parameter; an array is never left unset (an empty one is stored empty)."""
+        array_type = _ARRAY_PARAMETER_TYPES.get(spec.descriptor.type)
+        value = spec.default
+        if array_type is not None and not value:
+            value = array_type  # typed, unset until given its empty value below
+        declared = self._node.declare_parameter(spec.name, value, spec.descriptor)
+        if array_type is None or declared.type_ != Parameter.Type.NOT_SET:
+            return
+        # An empty default, or ``[]`` from a parameters file or ``-p`` (NOT_SET from rcl).
+        if spec.descriptor.read_only:
+            raise ConfigError(spec.name, [], 'a non-empty list (a read-only list parameter '
+                              'cannot be stored empty)')
+        result = self._node.set_parameters([Parameter(spec.name, array_type, [])])[0]
+        if not result.successful:
+            raise ConfigError(spec.name, [], result.reason)
 
     def _current(self) -> dict[str, Any]:
         values: dict[str, Any] = {}
@@ -291,9 +315,34 @@ class SectionParameters(Generic[T]):
         for name, value in values.items():
             spec = self.specs[name]
             if value is None:
-                continue  # unset (optional or empty list): the dataclass default applies
-            leaves[spec.path] = tuple(value) if isinstance(value, list | tuple) else value
+                continue  # unset (optional): the dataclass default applies
+            # rclpy hands array parameters over as array.array, lists or tuples.
+            leaves[spec.path] = tuple(value) if isinstance(value, list | tuple | array.array) \
+                else value
         return build(self.cls, _nest(leaves), prefix=self.section)
+
+    def _normalise(self, parameters: list[Parameter]) -> list[Parameter]:
+        """Pre-set callback: array values as ``ros2 param set`` sends them, in the declared type.
+
+        ``"[]"`` arrives as an empty BOOL_ARRAY and ``"[1, 2]"`` as an INTEGER_ARRAY; for a
+        DOUBLE_ARRAY parameter both become doubles (an integer converts exactly). Other
+        mismatches pass unchanged, for rclpy to reject with its "wrong parameter type".
+        """
+        normalised = []
+        for parameter in parameters:
+            spec = self.specs.get(parameter.name)
+            array_type = _ARRAY_PARAMETER_TYPES.get(spec.descriptor.type) if spec else None
+            if array_type is not None and parameter.type_ in _ARRAY_VALUE_TYPES:
+                values = list(parameter.value)
+                if not values:
+                    parameter = Parameter(parameter.name, array_type, [])
+                elif array_type == Parameter.Type.DOUBLE_ARRAY and \
+                        parameter.type_ == Parameter.Type.INTEGER_ARRAY:
+                    parameter = Parameter(parameter.name, array_type, [float(v) for v in values])
+                elif parameter.type_ == array_type:
+                    parameter = Parameter(parameter.name, array_type, values)
+            normalised.append(parameter)
+        return normalised
 
     def _on_set(self, parameters: list[Parameter]) -> SetParametersResult:
         mine = {p.name: p.value for p in parameters if p.name in self.specs}

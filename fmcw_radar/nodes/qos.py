@@ -3,14 +3,20 @@
 REP 2003 (sensor data and map QoS): sensor *publishers* offer the system default profile
 (reliable, volatile, keep last), sensor *subscribers* ask for the sensor-data profile (best
 effort, volatile, keep last 5), so that a best-effort subscriber matches any publisher and a slow
-network link never back-pressures the driver. The radar configuration is latched instead: the
-``config`` topic is reliable and transient local with depth 1 on both sides, so a node started
-late still receives the configuration the driver published once.
+network link never back-pressures the driver. Every policy is stated explicitly: rclpy's
+``qos_profile_system_default`` leaves reliability and durability to the middleware, and Fast
+DDS's writer default is *transient local*, which would hand the last 10 frames (up to 0.5 s
+old) to every late subscriber, a recorder included. ``ros2 topic info -v`` shows these values.
+The radar configuration is latched instead: the ``config`` topic is reliable and transient
+local with depth 1 on both sides, so a node started late still receives the configuration the
+driver published once.
 
 Parameters declared by :func:`declare_qos_parameters` (``<prefix>`` is ``qos``)::
 
     qos.publisher.reliability   system_default | reliable | best_effort
     qos.publisher.durability    system_default | volatile | transient_local
+                                (system_default leaves it to the middleware: transient local
+                                in Fast DDS)
     qos.publisher.depth         history depth (0: keep the profile's own)
     qos.subscriber.reliability  ...same, defaults from the sensor-data profile
     qos.subscriber.durability
@@ -31,7 +37,6 @@ from rclpy.qos import (
     QoSProfile,
     ReliabilityPolicy,
     qos_profile_sensor_data,
-    qos_profile_system_default,
 )
 
 from fmcw_radar.core.config import ConfigError
@@ -51,6 +56,11 @@ MAX_DEPTH = 1000
 #: Depth used where a profile leaves the history to the middleware (system default).
 DEFAULT_DEPTH = 10
 
+#: REP 2003 sensor publishers: the system default profile with its policies spelled out.
+SENSOR_PUBLISHER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEFAULT_DEPTH,
+                                  reliability=ReliabilityPolicy.RELIABLE,
+                                  durability=DurabilityPolicy.VOLATILE)
+
 
 @dataclass(frozen=True)
 class QosOverrides:
@@ -62,13 +72,20 @@ class QosOverrides:
 
 
 def publisher_qos(overrides: QosOverrides | None = None) -> QoSProfile:
-    """The system default profile (REP 2003 publishers), with ``overrides`` applied."""
-    return apply_overrides(qos_profile_system_default, overrides, 'qos.publisher')
+    """REP 2003 publishers (reliable, volatile, keep last 10), with ``overrides`` applied."""
+    return apply_overrides(SENSOR_PUBLISHER_QOS, overrides, 'qos.publisher')
 
 
 def subscriber_qos(overrides: QosOverrides | None = None) -> QoSProfile:
     """The sensor-data profile (REP 2003 subscribers), with ``overrides`` applied."""
     return apply_overrides(qos_profile_sensor_data, overrides, 'qos.subscriber')
+
+
+def diagnostics_qos() -> QoSProfile:
+    """``/diagnostics``: reliable, volatile, keep last 10 (what diagnostic aggregators ask)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEFAULT_DEPTH,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
 
 
 def config_qos() -> QoSProfile:
@@ -130,7 +147,8 @@ def declare_qos_parameters(node: Node, prefix: str = 'qos') -> NodeQos:
         If a parameter names an unknown policy or an out-of-range depth.
     """
     sides = {}
-    for side, base_name in (('publisher', 'system default (REP 2003 publishers)'),
+    for side, base_name in (('publisher', 'reliable, volatile, keep last 10 (REP 2003 '
+                                          'publishers)'),
                             ('subscriber', 'sensor data (REP 2003 subscribers)')):
         names = {
             'reliability': ('', 'reliability override: ' + ', '.join(RELIABILITY)
@@ -149,7 +167,7 @@ def declare_qos_parameters(node: Node, prefix: str = 'qos') -> NodeQos:
             read_only=True,
             integer_range=[IntegerRange(from_value=0, to_value=MAX_DEPTH, step=1)])).value
         sides[side] = QosOverrides(**values)
-    return NodeQos(publisher=apply_overrides(qos_profile_system_default, sides['publisher'],
+    return NodeQos(publisher=apply_overrides(SENSOR_PUBLISHER_QOS, sides['publisher'],
                                              f'{prefix}.publisher'),
                    subscriber=apply_overrides(qos_profile_sensor_data, sides['subscriber'],
                                               f'{prefix}.subscriber'),
@@ -162,6 +180,6 @@ def describe_qos(profile: QoSProfile) -> str:
             f'{profile.history.name.lower()} {profile.depth}')
 
 
-__all__ = ['DURABILITY', 'MAX_DEPTH', 'RELIABILITY', 'NodeQos', 'QosOverrides',
-           'apply_overrides', 'config_qos', 'declare_qos_parameters', 'describe_qos',
-           'publisher_qos', 'subscriber_qos']
+__all__ = ['DURABILITY', 'MAX_DEPTH', 'RELIABILITY', 'SENSOR_PUBLISHER_QOS', 'NodeQos',
+           'QosOverrides', 'apply_overrides', 'config_qos', 'declare_qos_parameters',
+           'describe_qos', 'diagnostics_qos', 'publisher_qos', 'subscriber_qos']
