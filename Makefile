@@ -19,8 +19,10 @@ $(STAMP): requirements.txt constraints.txt
 
 venv: $(STAMP)
 
+# ruff, then mypy over fmcw_radar/ (settings in mypy.ini).
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/mypy
 
 test: $(STAMP) lint
 	$(PY) -m pytest -q
@@ -39,4 +41,4 @@ bench: $(BENCH_STAMP)
 	$(PY) -m bench.run_all
 
 clean:
-	rm -rf build install log demo_output .pytest_cache .ruff_cache
+	rm -rf build install log demo_output .pytest_cache .ruff_cache .mypy_cache

@@ -185,6 +185,7 @@ def image_to_samples(image: ImageLike, config: RadarConfig) -> np.ndarray:
     values = raw.view(dtype.newbyteorder('>' if image.is_bigendian else '<'))
     # One copy into native float32 (the message buffer is read-only and may be big-endian).
     floats = np.array(values, dtype=np.float32)
+    samples: np.ndarray
     if is_complex:
         samples = floats.view(np.complex64).reshape(chirps, num_channels, width)
     else:

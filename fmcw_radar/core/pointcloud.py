@@ -17,7 +17,7 @@ big-endian data; it validates every offset and length against the byte count bef
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -61,11 +61,12 @@ def cloud_fields_of(dtype: np.dtype) -> list[FieldTuple]:
 
     Sub-array fields (``('normal', '<f4', (3,))``) become one PointField with ``count = 3``.
     """
-    if dtype.names is None:
+    layout = dtype.fields
+    if dtype.names is None or layout is None:
         raise PointCloudError(f'points must be a structured array, got dtype {dtype}')
     fields = []
     for name in dtype.names:
-        field_dtype, offset = dtype.fields[name][:2]
+        field_dtype, offset = layout[name][:2]
         count = 1
         if field_dtype.subdtype is not None:
             field_dtype, shape = field_dtype.subdtype
@@ -133,7 +134,7 @@ def layout_dtype(fields: Iterable[Any], point_step: int, is_bigendian: bool = Fa
         raise PointCloudError(f'{len(parsed)} fields, at most {MAX_FIELDS} accepted')
     if point_step <= 0 or point_step > MAX_CLOUD_BYTES:
         raise PointCloudError(f'point_step {point_step} out of range')
-    order = '>' if is_bigendian else '<'
+    order: Literal['<', '>'] = '>' if is_bigendian else '<'
     formats, offsets, spans, seen = [], [], [], set()
     for name, offset, datatype, count in parsed:
         if datatype not in POINTFIELD_DTYPES:
@@ -206,8 +207,10 @@ def cloud_fields_to_points(*, height: int, width: int, fields: Iterable[Any],
     if raw.size < needed:
         raise PointCloudError(f'data holds {raw.size} bytes, the layout needs {needed} '
                               f'({height} rows of {row_step} bytes)')
+    view_fields = view_dtype.fields
+    assert view_dtype.names is not None and view_fields is not None  # layout_dtype is structured
     wanted = list(names) if names is not None else list(view_dtype.names)
-    packed = np.dtype([(name, view_dtype.fields[name][0].newbyteorder('='))
+    packed = np.dtype([(name, view_fields[name][0].newbyteorder('='))
                        for name in wanted])
     if not needed:
         return np.zeros(0, dtype=packed)

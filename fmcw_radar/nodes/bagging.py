@@ -15,6 +15,7 @@ recorded profiles again (transient local topics stay latched for late subscriber
 from __future__ import annotations
 
 import importlib
+import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -286,7 +287,7 @@ class Player:
             self._clock_type = Clock
             self.clock_publisher = node.create_publisher(Clock, '/clock', 10)
         self.counts = {topic: 0 for topic in topics}
-        self.stopped = False
+        self._stop_requested = threading.Event()  # set by stop(), from any thread
 
     def _publish_clock(self, bag_ns: int) -> None:
         if self.clock_publisher is not None:
@@ -296,7 +297,7 @@ class Player:
     def _wait_until(self, wall_target: float, clock_ns: Callable[[float], int]) -> None:
         """Sleep until ``wall_target`` (monotonic), publishing /clock = ``clock_ns(now)``."""
         step = 1.0 / self.options.clock_rate_hz if self.clock_publisher is not None else 0.05
-        while not self.stopped:
+        while not self._stop_requested.is_set():
             now = time.monotonic()
             if now >= wall_target:
                 return
@@ -321,7 +322,7 @@ class Player:
         # published, at the start: the nodes need it to use the frames that follow.
         skipped_latched: dict[str, bytes] = {}
         for topic, _msgtype, stamp_ns, data in self.reader.raw_messages(self.topics):
-            if self.stopped:
+            if self._stop_requested.is_set():
                 break
             if stamp_ns < first_ns:
                 if topic in self.latched:
@@ -334,7 +335,7 @@ class Player:
             skipped_latched.clear()
             target = wall_start + (stamp_ns - first_ns) / _NS / self.options.rate
             self._wait_until(target, bag_time)
-            if self.stopped:
+            if self._stop_requested.is_set():
                 break
             self._publish_clock(stamp_ns)
             self.publishers[topic].publish(data)
@@ -348,11 +349,11 @@ class Player:
         self._wait_until(time.monotonic() + self.options.delay_s, lambda _: self.first_ns)
         wanted = self.options.wait_for_subscribers
         deadline = time.monotonic() + self.options.wait_timeout_s
-        while wanted and not self.stopped and time.monotonic() < deadline and any(
+        while wanted and not self._stop_requested.is_set() and time.monotonic() < deadline and any(
                 p.get_subscription_count() < wanted for p in self.publishers.values()):
             self._wait_until(time.monotonic() + 0.05, lambda _: self.first_ns)
         total = self.play_once()
-        while self.options.loop and not self.stopped:
+        while self.options.loop and not self._stop_requested.is_set():
             total += self.play_once()
         # Reliable subscribers may still be acknowledging the last messages: leaving now would
         # take them down with the publishers.
@@ -362,7 +363,7 @@ class Player:
 
     def stop(self) -> None:
         """Stop after the current message (from a signal handler or another thread)."""
-        self.stopped = True
+        self._stop_requested.set()
 
 
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -98,10 +99,10 @@ class DriverNode(Node):
         if settings.source == 'simulator':
             from fmcw_radar.core.simulation import Simulator, load_scenario
             scenario = load_scenario(settings.scenario)
-            config = load_radar_config(settings.config_file) if settings.config_file else None
-            simulator = Simulator(scenario, config)
+            override = load_radar_config(settings.config_file) if settings.config_file else None
+            simulator = Simulator(scenario, override)
             config = simulator.config
-            next_samples = simulator_samples(simulator)
+            next_samples: Callable[[], np.ndarray | None] = simulator_samples(simulator)
         else:
             from fmcw_radar.core.io import BagError, BagReader, read_frames
             try:
@@ -110,13 +111,13 @@ class DriverNode(Node):
             except (BagError, OSError) as error:
                 raise ConfigError('bag', settings.bag, f'a readable raw-frame bag ({error})') \
                     from None
-            config = load_radar_config(settings.config_file) if settings.config_file \
+            chosen = load_radar_config(settings.config_file) if settings.config_file \
                 else recorded
-            if config is None:
+            if chosen is None:
                 raise ConfigError('config_file', settings.config_file,
                                   'a radar configuration (the bag has no /radar/config)')
-            next_samples = bag_samples(lambda: read_frames(settings.bag, config),
-                                       settings.loop)
+            config = chosen
+            next_samples = bag_samples(lambda: read_frames(settings.bag, chosen), settings.loop)
         period = 1.0 / settings.frame_rate if settings.frame_rate else config.frame_period_s
         return config, PacedFrameSource(next_samples, period,
                                         self._publish, clock_ns=self._clock_ns)

@@ -56,7 +56,9 @@ def header(stamp_ns: int, frame_id: str) -> Header:
 def byte_array(data: np.ndarray | bytes | memoryview) -> array.array:
     """Bytes as ``array.array("B")``: rclpy assigns that to ``uint8[]`` without a Python loop."""
     result = array.array('B')
-    result.frombytes(memoryview(data).cast('B') if not isinstance(data, bytes) else data)
+    if isinstance(data, np.ndarray):
+        data = np.ascontiguousarray(data).data
+    result.frombytes(data if isinstance(data, bytes) else data.cast('B'))
     return result
 
 

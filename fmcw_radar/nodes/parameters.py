@@ -38,7 +38,7 @@ import math
 import types
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import MISSING
-from typing import Any, Generic, Literal, TypeVar, Union, get_args, get_origin, get_type_hints
+from typing import Any, Generic, Literal, Union, get_args, get_origin, get_type_hints
 
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -52,9 +52,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from fmcw_radar.core.config import ConfigError, build
-from fmcw_radar.core.config.schema import describe
-
-T = TypeVar('T')
+from fmcw_radar.core.config.schema import T, describe
 
 _NONE_TYPE = type(None)
 _INT64_MIN = -(2 ** 63)
@@ -202,7 +200,7 @@ def parameter_specs(cls: type, section: str, read_only: Iterable[str] = ()) -> l
         annotation = hints[field.name]
         relative = field.name
         name = f'{section}.{relative}' if section else relative
-        if dataclasses.is_dataclass(annotation):
+        if isinstance(annotation, type) and dataclasses.is_dataclass(annotation):
             nested_frozen = [key.removeprefix(f'{relative}.') for key in frozen
                              if key.startswith(f'{relative}.')]
             if relative in frozen:

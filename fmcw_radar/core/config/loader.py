@@ -17,15 +17,13 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 import yaml
 
 from fmcw_radar.core.config.errors import ConfigError
 from fmcw_radar.core.config.radar import RadarConfig
-from fmcw_radar.core.config.schema import build, to_dict
-
-T = TypeVar('T')
+from fmcw_radar.core.config.schema import T, build, to_dict
 
 #: Largest configuration file read (bytes): configuration is untrusted input too.
 MAX_CONFIG_BYTES = 1 << 20

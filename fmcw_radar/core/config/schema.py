@@ -23,11 +23,29 @@ import math
 import types
 from collections.abc import Mapping
 from dataclasses import MISSING
-from typing import Any, Literal, TypeVar, Union, get_args, get_origin, get_type_hints
+from typing import (
+    Any,
+    ClassVar,
+    Literal,
+    Protocol,
+    TypeVar,
+    Union,
+    get_args,
+    get_origin,
+    get_type_hints,
+)
 
 from fmcw_radar.core.config.errors import ConfigError
 
-T = TypeVar('T')
+
+class DataclassInstance(Protocol):
+    """Any dataclass (what ``dataclasses.fields`` accepts), for the type checker."""
+
+    __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
+
+
+#: A configuration section: a dataclass.
+T = TypeVar('T', bound=DataclassInstance)
 
 _NONE_TYPE = type(None)
 
@@ -54,7 +72,7 @@ def describe(annotation: Any) -> str:
         if len(args) == 2 and args[1] is Ellipsis:
             return f'a list of {describe(args[0]).removeprefix("a ").removeprefix("an ")}s'
         return f'a list of {len(args)} values'
-    if dataclasses.is_dataclass(annotation):
+    if isinstance(annotation, type) and dataclasses.is_dataclass(annotation):
         return f'a mapping ({annotation.__name__})'
     return getattr(annotation, '__name__', str(annotation))
 
@@ -119,7 +137,7 @@ def _convert(annotation: Any, value: Any, key: str) -> Any:
             raise ConfigError(key, value, f'expected {describe(annotation)}')
         return tuple(_convert(arg, item, f'{key}[{i}]') for i, (arg, item) in
                      enumerate(zip(args, value, strict=True)))
-    if dataclasses.is_dataclass(annotation):
+    if isinstance(annotation, type) and dataclasses.is_dataclass(annotation):
         return build(annotation, value, prefix=key)
     raise TypeError(f'unsupported annotation {annotation!r} for {key}')
 

@@ -12,10 +12,14 @@ import logging
 import threading
 import time
 from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from fmcw_radar.core.frame import RadarFrame
+
+if TYPE_CHECKING:  # the simulator is only passed in, not needed to import this module
+    from fmcw_radar.core.simulation import Simulator
 
 _LOG = logging.getLogger(__name__)
 
@@ -92,26 +96,28 @@ class PacedFrameSource:
                 tick += behind
 
 
-def simulator_samples(simulator: object) -> Callable[[], np.ndarray]:
+def simulator_samples(simulator: Simulator) -> Callable[[], np.ndarray]:
     """Successive frames of a :class:`~fmcw_radar.core.simulation.Simulator`, without end."""
     counter = iter(range(1 << 62))
-    return lambda: simulator.frame(next(counter)).samples  # type: ignore[attr-defined]
+    return lambda: simulator.frame(next(counter)).samples
 
 
 def bag_samples(open_frames: Callable[[], Iterator[tuple[int, RadarFrame]]], loop: bool
                 ) -> Callable[[], np.ndarray | None]:
     """Successive frames of a bag (``open_frames()`` -> ``read_frames(...)``), looping if asked."""
-    state = {'frames': open_frames(), 'yielded': False}
+    frames = open_frames()
+    yielded = False
 
     def next_samples() -> np.ndarray | None:
+        nonlocal frames, yielded
         for _ in range(2):
-            item = next(state['frames'], None)
+            item = next(frames, None)
             if item is not None:
-                state['yielded'] = True
+                yielded = True
                 return item[1].samples
-            if not loop or not state['yielded']:
+            if not loop or not yielded:
                 return None
-            state['frames'] = open_frames()
+            frames = open_frames()
         return None
 
     return next_samples

@@ -235,10 +235,11 @@ class AdaptiveGridImager:
             fine = self.estimator.estimate(covariances, self.fine_dictionary,
                                            (self.feature_maps, self.fine_features))
             coarse_power = None
-            windows = np.ones(fine.power.shape, dtype=bool)
-            counts = np.full(batch, windows.shape[1])
-            point_bins = np.repeat(np.arange(batch), windows.shape[1])
-            points = slots = np.tile(np.arange(windows.shape[1]), batch)
+            lattice_size = fine.power.shape[1]
+            windows = np.ones((batch, lattice_size), dtype=bool)
+            counts = np.full(batch, lattice_size)
+            point_bins = np.repeat(np.arange(batch), lattice_size)
+            points = slots = np.tile(np.arange(lattice_size), batch)
         else:
             coarse = self.coarse_estimator.estimate(covariances, self.coarse_dictionary,
                                                     (self.feature_maps, self.coarse_features))

@@ -79,7 +79,7 @@ def doppler_power(snapshots: np.ndarray, fft_size: int) -> np.ndarray:
     """
     window = np.hanning(snapshots.shape[-1]).astype(np.float32)
     spectrum = np.fft.fft(snapshots * window, n=fft_size, axis=-1)
-    return np.sum(np.abs(spectrum) ** 2, axis=-2, dtype=np.float64)
+    return np.asarray(np.sum(np.abs(spectrum) ** 2, axis=-2, dtype=np.float64))
 
 
 def refined_phase_rate(power: np.ndarray, peak: np.ndarray,
@@ -200,7 +200,8 @@ def compensate_tdm_components(snapshots: np.ndarray, phase_rate: np.ndarray,
     and ``c_q = exp(-j omega_q t_l)`` (module notes). Bins with one component get ``c_1 Y``.
     """
     compensated = compensate_tdm(snapshots, phase_rate[:, 0], offsets_s)
-    several = np.flatnonzero(valid[:, 1:].any(axis=-1)) if valid.shape[1] > 1 else []
+    several = np.flatnonzero(valid[:, 1:].any(axis=-1)) if valid.shape[1] > 1 \
+        else np.zeros(0, np.intp)
     if len(several) == 0:
         return compensated
     rates, keep = phase_rate[several], valid[several]

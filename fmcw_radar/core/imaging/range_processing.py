@@ -6,11 +6,13 @@ over chirps and channels in one FFT call.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from fmcw_radar.core.config import SPEED_OF_LIGHT, RadarConfig
 
-_WINDOWS = {
+_WINDOWS: dict[str, Callable[[int], np.ndarray]] = {
     'hann': np.hanning,
     'hamming': np.hamming,
     'blackman': np.blackman,

@@ -30,6 +30,7 @@ import numpy as np
 
 from fmcw_radar.core.array_geometry import AngleSupport, steering_vectors
 from fmcw_radar.core.config import RadarConfig
+from fmcw_radar.core.imaging.params import ImagingParams
 
 
 @dataclass(frozen=True)
@@ -102,7 +103,7 @@ class AngleGrid:
     elevation: AxisGrid
 
     @classmethod
-    def from_params(cls, params,  # ImagingParams (import cycle avoided)
+    def from_params(cls, params: ImagingParams,
                     support: AngleSupport | None = None) -> AngleGrid:
         """Grid of an :class:`~fmcw_radar.core.imaging.params.ImagingParams`.
 

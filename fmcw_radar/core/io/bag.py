@@ -22,6 +22,7 @@ from types import TracebackType
 from typing import Any, Literal
 
 from rosbags.interfaces import (
+    ConnectionExtRosbag2,
     Qos,
     QosDurability,
     QosHistory,
@@ -323,7 +324,7 @@ class BagReader:
     def qos_profiles(self, topic: str) -> list[Qos]:
         """Offered QoS profiles recorded for ``topic`` (empty when none were recorded)."""
         for connection in self._connections:
-            if connection.topic == topic:
+            if connection.topic == topic and isinstance(connection.ext, ConnectionExtRosbag2):
                 return list(connection.ext.offered_qos_profiles)
         raise BagError('no such topic in the bag', path=self.path, topic=topic)
 

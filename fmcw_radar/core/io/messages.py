@@ -10,16 +10,29 @@ the header and the message classes around it.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys.stores.ros2_jazzy import builtin_interfaces__msg__Time as Time
+from rosbags.typesys.stores.ros2_jazzy import sensor_msgs__msg__Image as Image
+from rosbags.typesys.stores.ros2_jazzy import sensor_msgs__msg__PointCloud2 as PointCloud2
+from rosbags.typesys.stores.ros2_jazzy import sensor_msgs__msg__PointField as PointField
+from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__Float64MultiArray as Float64MultiArray
+from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__Header as Header
+from rosbags.typesys.stores.ros2_jazzy import (
+    std_msgs__msg__MultiArrayDimension as MultiArrayDimension,
+)
+from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__MultiArrayLayout as MultiArrayLayout
+from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__String as String
 
 from fmcw_radar.core.config import RadarConfig, radar_config_from_yaml, radar_config_to_yaml
 from fmcw_radar.core.frame import FrameError, RadarFrame, frame_to_image_fields, image_to_samples
 from fmcw_radar.core.pointcloud import cloud_fields_to_points, points_to_cloud_fields
 
-#: The one typestore of the package: message definitions and hashes of ROS 2 Jazzy.
+#: The one typestore of the package: message definitions and hashes of ROS 2 Jazzy. Its
+#: message classes are those of ``rosbags.typesys.stores.ros2_jazzy`` (typed dataclasses).
 typestore = get_typestore(Stores.ROS2_JAZZY)
 
 IMAGE = 'sensor_msgs/msg/Image'
@@ -36,15 +49,6 @@ DEFAULT_FRAME_ID = 'radar_link'
 MAX_MESSAGE_BYTES = (1 << 25) + (1 << 20)
 
 _types = typestore.types
-Time = _types['builtin_interfaces/msg/Time']
-Header = _types[HEADER]
-Image = _types[IMAGE]
-String = _types[STRING]
-PointField = _types['sensor_msgs/msg/PointField']
-PointCloud2 = _types[POINTCLOUD2]
-MultiArrayDimension = _types['std_msgs/msg/MultiArrayDimension']
-MultiArrayLayout = _types['std_msgs/msg/MultiArrayLayout']
-Float64MultiArray = _types[FLOAT64_MULTI_ARRAY]
 
 
 class MessageError(ValueError):
@@ -84,7 +88,7 @@ def deserialize(data: bytes | memoryview, msgtype: str) -> Any:
 
 
 # ---- stamps and headers --------------------------------------------------------------------
-def stamp(stamp_ns: int) -> Any:
+def stamp(stamp_ns: int) -> Time:
     """``builtin_interfaces/Time`` for a time in nanoseconds (>= 0)."""
     stamp_ns = int(stamp_ns)
     if stamp_ns < 0:
@@ -98,14 +102,14 @@ def stamp_ns(time: Any) -> int:
     return int(time.sec) * 1_000_000_000 + int(time.nanosec)
 
 
-def header(stamp_ns: int, frame_id: str = DEFAULT_FRAME_ID) -> Any:
+def header(stamp_ns: int, frame_id: str = DEFAULT_FRAME_ID) -> Header:
     """``std_msgs/Header`` with the given stamp (ns) and frame id."""
     return Header(stamp=stamp(stamp_ns), frame_id=frame_id)
 
 
 # ---- raw frames ----------------------------------------------------------------------------
 def image_message(frame: RadarFrame, frame_id: str = DEFAULT_FRAME_ID,
-                  encoding: str | None = None) -> Any:
+                  encoding: str | None = None) -> Image:
     """``sensor_msgs/Image`` holding one frame (layout of docs/raw-frames.md).
 
     Parameters
@@ -137,12 +141,12 @@ def frame_from_image(message: Any, config: RadarConfig, sequence: int = 0) -> Ra
 
 
 # ---- configuration -------------------------------------------------------------------------
-def string_message(text: str) -> Any:
+def string_message(text: str) -> String:
     """``std_msgs/String``."""
     return String(data=text)
 
 
-def config_message(config: RadarConfig) -> Any:
+def config_message(config: RadarConfig) -> String:
     """``std_msgs/String`` holding the configuration's YAML (the ``config`` topic)."""
     return String(data=radar_config_to_yaml(config))
 
@@ -154,7 +158,7 @@ def config_from_message(message: Any, source: str = '<config message>') -> Radar
 
 # ---- point clouds --------------------------------------------------------------------------
 def pointcloud_message(points: np.ndarray, stamp_ns: int,
-                       frame_id: str = DEFAULT_FRAME_ID) -> Any:
+                       frame_id: str = DEFAULT_FRAME_ID) -> PointCloud2:
     """``sensor_msgs/PointCloud2`` of a structured array of points (one field per dtype field)."""
     fields = points_to_cloud_fields(points)
     point_fields = [PointField(name=name, offset=offset, datatype=datatype, count=count)
@@ -175,7 +179,8 @@ def points_from_cloud(message: Any, names: list[str] | None = None) -> np.ndarra
 
 
 # ---- arrays --------------------------------------------------------------------------------
-def float64_array_message(values: np.ndarray, labels: tuple[str, ...] | None = None) -> Any:
+def float64_array_message(values: np.ndarray, labels: tuple[str, ...] | None = None
+                          ) -> Float64MultiArray:
     """``std_msgs/Float64MultiArray`` of an n-d array (row-major, dims labelled).
 
     ``layout.dim[i]`` has ``size = shape[i]`` and ``stride = prod(shape[i:])`` as the message
@@ -185,7 +190,7 @@ def float64_array_message(values: np.ndarray, labels: tuple[str, ...] | None = N
     labels = labels or tuple(f'dim{i}' for i in range(values.ndim))
     if len(labels) != values.ndim:
         raise ValueError(f'{len(labels)} labels for a {values.ndim}-d array')
-    strides = np.cumprod(values.shape[::-1])[::-1] if values.ndim else []
+    strides: Sequence[int] = np.cumprod(values.shape[::-1])[::-1].tolist() if values.ndim else []
     dims = [MultiArrayDimension(label=label, size=int(size), stride=int(stride))
             for label, size, stride in zip(labels, values.shape, strides, strict=True)]
     return Float64MultiArray(layout=MultiArrayLayout(dim=dims, data_offset=0),

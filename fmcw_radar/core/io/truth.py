@@ -44,12 +44,19 @@ TRUTH_TARGET_DTYPE = np.dtype([('x', '<f4'), ('y', '<f4'), ('z', '<f4'), ('range
 
 
 class TruthLike(Protocol):
-    """What is needed of ``fmcw_radar.core.simulation.FrameTruth``."""
+    """What is needed of ``fmcw_radar.core.simulation.FrameTruth`` (read-only, as it is frozen)."""
 
-    stamp_ns: int
-    azimuth_rad: np.ndarray
-    elevation_rad: np.ndarray
-    range_m: np.ndarray
+    @property
+    def stamp_ns(self) -> int: ...
+
+    @property
+    def azimuth_rad(self) -> np.ndarray: ...
+
+    @property
+    def elevation_rad(self) -> np.ndarray: ...
+
+    @property
+    def range_m(self) -> np.ndarray: ...
 
     @property
     def positions_m(self) -> np.ndarray: ...

@@ -251,7 +251,7 @@ def render_imaging_detail(pipeline: Any, frame: RadarFrame, index: int, director
     written = []
     profile = np.asarray(result.range_profile, dtype=float)
     range_m = np.asarray(detail.bin_ranges_m, dtype=float)[:profile.size]
-    truth_ranges = truth['range'] if truth is not None else ()
+    truth_ranges = truth['range'].tolist() if truth is not None else []
     written.append(plots.plot_range_profile(
         range_m, profile, result.threshold, result.detected_bins,
         directory / 'range_profile.png', truth_range_m=truth_ranges,

@@ -243,10 +243,10 @@ def plot_angle_spectra(coarse: AngleSpectrum, fine: AngleSpectrum | None,
     panels = [('coarse grid', coarse)] + ([('fine grid', fine)] if fine is not None else [])
     figure, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.6),
                                 squeeze=False, layout='constrained')
-    mappable = None
+    mappables = []
     for axis, (name, spectrum) in zip(axes[0], panels, strict=True):
         reference = float(np.max(_decibels(spectrum.power)))
-        mappable = _draw_spectrum(axis, spectrum, reference, dynamic_range_db)
+        mappables.append(_draw_spectrum(axis, spectrum, reference, dynamic_range_db))
         for marks, style in ((truth_rad, dict(marker='o', s=80, facecolors='none',
                                                   edgecolors='w', linewidths=1.2,
                                                   label='truth')),
@@ -261,7 +261,7 @@ def plot_angle_spectra(coarse: AngleSpectrum, fine: AngleSpectrum | None,
         if (detections_rad is not None and len(detections_rad)) or \
                 (truth_rad is not None and len(truth_rad)):
             axis.legend(loc='upper right', fontsize=8)
-    figure.colorbar(mappable, ax=list(axes[0]), label='power below peak (dB)', shrink=0.9)
+    figure.colorbar(mappables[-1], ax=list(axes[0]), label='power below peak (dB)', shrink=0.9)
     figure.suptitle(title)
     return _save(figure, path)
 
@@ -338,7 +338,7 @@ def plot_motion(series: Sequence[MotionSeries], path: str | os.PathLike[str], *,
         axes[1].plot(track.velocity_times, track.velocity_mps * 1e3, lw=1.2, label=track.label)
     axes[0].set_ylabel('displacement (mm)')
     axes[1].set_ylabel('velocity (mm/s)')
-    if rows == 3:
+    if truth is not None and series:  # the third row
         first = series[0]
         true_displacement = np.interp(first.times_s, truth.times_s, truth.displacement_m)
         true_velocity = np.interp(first.velocity_times, truth.times_s, truth.velocity_mps)

@@ -31,9 +31,16 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
+from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__Point as Point
+from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__PointStamped as PointStamped
+from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__Twist as Twist
+from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__TwistStamped as TwistStamped
+from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__Vector3 as Vector3
+from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__Vector3Stamped as Vector3Stamped
+from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__Header as Header
 
 from fmcw_radar.core.config import ConfigError, RadarConfig
 from fmcw_radar.core.frame import FrameError, RadarFrame
@@ -43,6 +50,10 @@ from fmcw_radar.core.io.mcap_salvage import describe_truncation
 from fmcw_radar.core.offline.collect import PlotCollector
 from fmcw_radar.core.tracking.reasons import InvalidReason, ReasonTally
 
+if TYPE_CHECKING:  # imported when a run needs them (imaging pulls in scipy)
+    from fmcw_radar.core.imaging import ImagingParams, ImagingPipeline
+    from fmcw_radar.core.tracking import Tracker, TrackingParams, TrackOutput
+
 TOPIC_POINTS = '/radar/points'
 TOPIC_TRUTH_PREFIX = '/radar/truth/'
 TOPIC_TRUTH_CHIRP_RANGES = '/radar/truth/chirp_ranges'
@@ -51,7 +62,6 @@ VECTOR3_STAMPED = 'geometry_msgs/msg/Vector3Stamped'
 TWIST_STAMPED = 'geometry_msgs/msg/TwistStamped'
 POINT_STAMPED = 'geometry_msgs/msg/PointStamped'
 
-_types = msgs.typestore.types
 
 
 def track_topics(track_id: int) -> dict[str, str]:
@@ -297,7 +307,7 @@ def _chirp_stamps_ns(frame: RadarFrame, times_s: np.ndarray) -> np.ndarray:
     return frame.stamp_ns + np.rint(offsets * 1e9).astype(np.int64)
 
 
-def _write_track(writer: BagWriter, frame: RadarFrame, frame_id: str, output: Any,
+def _write_track(writer: BagWriter, frame: RadarFrame, frame_id: str, output: TrackOutput,
                  stats: TrackStats, counts: dict[str, int]) -> None:
     """Write one frame's samples of one track: up to three messages per chirp.
 
@@ -309,29 +319,24 @@ def _write_track(writer: BagWriter, frame: RadarFrame, frame_id: str, output: An
     if not output.valid:
         stats.invalid_frames += 1
         # Counted per failed test, with the spread of the measured values.
-        failure = getattr(output, 'failure', None)
+        failure = output.failure
         stats.reasons.add(failure if failure is not None else
                           InvalidReason('invalid', detail=output.reason or 'no reason given'))
         return
     chirp_stamps = _chirp_stamps_ns(frame, output.times_s)
-    velocity_times = getattr(output, 'velocity_times_s', None)
-    velocity_stamps = chirp_stamps if velocity_times is None else \
-        _chirp_stamps_ns(frame, velocity_times)
+    velocity_stamps = _chirp_stamps_ns(frame, output.velocity_times_s)
     topics = track_topics(int(output.track_id))
-    Vector3 = _types['geometry_msgs/msg/Vector3']
     zero = Vector3(x=0.0, y=0.0, z=0.0)
 
-    def displacement_message(header: Any, value: float) -> Any:
-        return _types[VECTOR3_STAMPED](header=header, vector=Vector3(x=value, y=0.0, z=0.0))
+    def displacement_message(header: Header, value: float) -> Vector3Stamped:
+        return Vector3Stamped(header=header, vector=Vector3(x=value, y=0.0, z=0.0))
 
-    def velocity_message(header: Any, value: float) -> Any:
-        return _types[TWIST_STAMPED](header=header, twist=_types['geometry_msgs/msg/Twist'](
-            linear=Vector3(x=value, y=0.0, z=0.0), angular=zero))
+    def velocity_message(header: Header, value: float) -> TwistStamped:
+        return TwistStamped(header=header,
+                            twist=Twist(linear=Vector3(x=value, y=0.0, z=0.0), angular=zero))
 
-    def range_message(header: Any, value: float) -> Any:
-        return _types[POINT_STAMPED](header=header,
-                                     point=_types['geometry_msgs/msg/Point'](x=value, y=0.0,
-                                                                             z=0.0))
+    def range_message(header: Header, value: float) -> PointStamped:
+        return PointStamped(header=header, point=Point(x=value, y=0.0, z=0.0))
 
     series = (
         ('displacement', VECTOR3_STAMPED, output.displacement_m, chirp_stamps,
@@ -376,8 +381,8 @@ def partial_path(out_path: Path) -> Path:
 
 def process_bag(in_path: str | Path, out_path: str | Path, *,
                 config: RadarConfig | None = None,
-                imaging_params: Any = None,
-                tracking_params: Any = None,
+                imaging_params: ImagingParams | None = None,
+                tracking_params: TrackingParams | None = None,
                 options: ProcessOptions | None = None,
                 progress_stream: TextIO | None = None) -> ProcessSummary:
     """Run imaging and/or tracking over every frame of a bag and write the results to a new bag.
@@ -453,7 +458,8 @@ class _Run:
     """One ``process`` run: the input checked, the processors built, the frames written."""
 
     def __init__(self, reader: BagReader, in_path: Path, config: RadarConfig | None,
-                 imaging_params: Any, tracking_params: Any, options: ProcessOptions) -> None:
+                 imaging_params: ImagingParams | None, tracking_params: TrackingParams | None,
+                 options: ProcessOptions) -> None:
         topics = reader.topics
         if TOPIC_FRAMES not in topics:
             raise BagError(f'bag holds no frames (no {TOPIC_FRAMES} topic); topics: '
@@ -469,7 +475,8 @@ class _Run:
         if self.bag_has_config and config is not None and config != self.config:
             notes.append(f'the bag has its own {TOPIC_CONFIG}, which is used; --config '
                          'ignored')
-        self.pipeline = self.tracker = None
+        self.pipeline: ImagingPipeline | None = None
+        self.tracker: Tracker | None = None
         if options.image and self.config.num_virtual > 1:
             from fmcw_radar.core.imaging import ImagingParams, ImagingPipeline
             self.pipeline = ImagingPipeline(self.config, imaging_params or ImagingParams())
@@ -503,18 +510,18 @@ class _Run:
                 writer.write_config(self.config, item.frame.stamp_ns)
                 written[TOPIC_CONFIG] = 1
             if self.pipeline is not None:
-                self._image(writer, item)
+                self._image(self.pipeline, writer, item)
             if self.tracker is not None:
-                self._track(writer, item)
+                self._track(self.tracker, writer, item)
             self.summary.frames += 1
             bar.update(self.summary.frames)
         if self.summary.frames == 0:
             raise BagError('bag holds no frames', path=self.in_path, topic=TOPIC_FRAMES)
 
-    def _image(self, writer: BagWriter, item: FrameMessage) -> None:
+    def _image(self, pipeline: ImagingPipeline, writer: BagWriter, item: FrameMessage) -> None:
         frame = item.frame
         start = time.perf_counter()
-        result = self.pipeline.process(frame.samples)
+        result = pipeline.process(frame.samples)
         self.summary.imaging_s.append(time.perf_counter() - start)
         writer.write_message(TOPIC_POINTS, msgs.POINTCLOUD2, frame.stamp_ns,
                              msgs.pointcloud_message(result.points, frame.stamp_ns,
@@ -525,9 +532,9 @@ class _Run:
         if self.collector is not None:
             self.collector.add_imaging(item.index, frame, result)
 
-    def _track(self, writer: BagWriter, item: FrameMessage) -> None:
+    def _track(self, tracker: Tracker, writer: BagWriter, item: FrameMessage) -> None:
         start = time.perf_counter()
-        outputs = self.tracker.update(item.frame)
+        outputs = tracker.update(item.frame)
         self.summary.tracking_s.append(time.perf_counter() - start)
         for output in outputs:
             if int(output.channel) != self.first_channel:
@@ -537,7 +544,7 @@ class _Run:
             _write_track(writer, item.frame, item.frame_id, output, stats,
                          self.summary.topic_counts)
         if self.collector is not None:
-            self.collector.add_tracking(item.frame, outputs, self.tracker)
+            self.collector.add_tracking(item.frame, outputs, tracker)
 
 
 def _copy_side_topics(reader: BagReader, writer: BagWriter, written: dict[str, int],

@@ -225,14 +225,16 @@ def _antenna_layout(tx_bits: list[int], num_rx_enabled: list[int]) -> tuple[dict
                  'tx_positions': physical.reshape(-1).tolist(), 'rx_positions': list(rx)},
                 'antennas: IWR6843ISK layout (config/iwr6843_60ghz.yaml) by TX bit')
     num_rx = len(num_rx_enabled)
-    tx = [value for bit in range(num_tx_antennas) for value in (0.0, 0.5 * num_rx * bit, 0.0)]
-    rx = [value for index in range(num_rx) for value in (0.0, 0.5 * index, 0.0)]
+    tx_linear = [value for bit in range(num_tx_antennas)
+                 for value in (0.0, 0.5 * num_rx * bit, 0.0)]
+    rx_linear = [value for index in range(num_rx) for value in (0.0, 0.5 * index, 0.0)]
     receivers = f'linear lambda/2 array of {num_rx} RX' if num_rx > 1 else 'one RX'
     if len(tx_bits) == 1:
         note = f'antennas: {receivers}, one TX (bit {tx_bits[0]})'
     else:
         note = f'antennas: {receivers}, TX bit b at y = b * {num_rx / 2:g} lambda'
-    return ({'position_unit': 'wavelength', 'tx_positions': tx, 'rx_positions': rx}, note)
+    return ({'position_unit': 'wavelength', 'tx_positions': tx_linear,
+             'rx_positions': rx_linear}, note)
 
 
 def config_from_mmwave_cfg(cfg: MmwaveCfg | str, source: str = '<cfg>',

@@ -182,7 +182,7 @@ class Simulator:
         chirps, slots, rx, samples = cfg.chirps_per_frame, cfg.num_tx, cfg.num_rx, \
             cfg.samples_per_chirp
         shape = (chirps, slots, rx, samples)
-        signal = np.empty(shape, dtype=dtype)
+        signal: np.ndarray = np.empty(shape, dtype=dtype)
         has_static = self._has_static or not self._motions
         if has_static:
             signal[...] = self._static.reshape(1, slots, rx, samples)
@@ -195,7 +195,8 @@ class Simulator:
         start = amplitudes * np.exp(1j * first_phase)
         range_term = np.empty((chirps, slots, samples), dtype=complex)
         angle_factor = self._angle_factor_c64 if dtype == np.complex64 else self._angle_factor
-        product = np.empty(shape, dtype=dtype) if len(self._motions) > 1 or has_static else None
+        product: np.ndarray | None = np.empty(shape, dtype=dtype) \
+            if len(self._motions) > 1 or has_static else None
         for target in range(len(self._motions)):
             range_term[:, :, 0] = start[target]
             range_term[:, :, 1:] = sample_step[target, :, :, None]
@@ -203,7 +204,8 @@ class Simulator:
             # Range part (chirps, slots, N) times angle part (slots, rx, N), in the output
             # precision: the phases themselves were formed in float64.
             angle_term = angle_factor[target].reshape(slots, rx, samples)
-            factors = (range_term.astype(dtype, copy=False)[:, :, None, :], angle_term[None])
+            factors: tuple[np.ndarray, np.ndarray] = (
+                range_term.astype(dtype, copy=False)[:, :, None, :], angle_term[None])
             if target == 0 and not has_static:
                 np.multiply(*factors, out=signal)
             else:
@@ -240,7 +242,7 @@ class Simulator:
             return samples
         components = samples.view(np.float32)
         step = adc.step
-        if step is None:
+        if step is None or adc.bits is None:
             np.clip(components, -adc.full_scale, adc.full_scale, out=components)
         else:
             codes = np.round(components / np.float32(step))

@@ -256,7 +256,8 @@ class ChannelTrack:
         kept = None
         mature = previous is not None and (previous.mode == 'kept' or previous.span_rad >=
                                            p.full_fit_min_revolutions * TWO_PI)
-        if mature and abs(previous.fractional_bin - fractional) < p.refit_drift_bins:
+        if previous is not None and mature and \
+                abs(previous.fractional_bin - fractional) < p.refit_drift_bins:
             candidate = Fit(previous.ellipse, 'kept', previous.span_rad,
                             previous.fractional_bin, previous.offset_rad,
                             made_residual=previous.made_residual)

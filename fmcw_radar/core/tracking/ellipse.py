@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fmcw_radar.core.tracking.single_bin_dft import WindowName
+
 #: Smallest ratio of minor to major semi-axis accepted from a free fit (a flatter conic is a
 #: line-like degenerate fit, not a trajectory).
 MIN_AXIS_RATIO = 0.02
@@ -232,7 +234,7 @@ def _unscale_conic(conic: np.ndarray, x0: float, y0: float, scale: float) -> np.
     return np.array([a2, b2, c2, d2, e2, f2])
 
 
-def model_shape(fractional_bin: float, bin_index: float, num_samples: int, window: str,
+def model_shape(fractional_bin: float, bin_index: float, num_samples: int, window: WindowName,
                 complex_samples: bool) -> np.ndarray:
     """Shape matrix of the trajectory of a unit target at ``fractional_bin`` seen at ``bin_index``.
 

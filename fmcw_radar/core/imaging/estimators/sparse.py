@@ -37,10 +37,14 @@ floor, see :class:`Iaa`), ``p <- num / den^2``.
 
 from __future__ import annotations
 
+from types import ModuleType
+
 import numpy as np
 
 try:  # the gufunc behind np.linalg.inv, without its per-call Python checks (12 x 12 matrices)
-    from numpy.linalg import _umath_linalg as _linalg_gufuncs
+    from numpy.linalg import _umath_linalg
+
+    _linalg_gufuncs: ModuleType | None = _umath_linalg
 except ImportError:  # pragma: no cover - numpy without the private module
     _linalg_gufuncs = None
 
@@ -198,7 +202,8 @@ class Samv(Estimator):
             # iteration.
             grid = grid.copy()
             grid[..., 0, :][~problem.valid] = 1.0
-        grid_t = np.ascontiguousarray(grid.T) if shared else None  # (G, F): sums as one GEMM
+        # (G, F): sums as one GEMM when the grid is shared (unused otherwise)
+        grid_t = np.ascontiguousarray(grid.T) if shared else np.empty((0, 0), np.float32)
         count = grid.shape[-1]
         to_features = maps.interleaved_to_features_f64  # (2 L^2, F)
         from_features = maps.interleaved_from_features_f64  # (F, 2 L^2)
