@@ -1,8 +1,11 @@
 """Adaptive vs dense grid: where SAMV's time goes, and the ratio any implementation can reach.
 
-Issue 4 asks the adaptive grid to be >= 10x faster than dense-grid SAMV at the same
-implementation quality and iteration count. This module measures the cost model behind the
-ratio on the Table 2 covariance (one range bin, one thread):
+Issue 4 asked the adaptive grid to be >= 10x faster than dense-grid SAMV at the same
+implementation quality and iteration count; issue 12 withdrew that for this model's reason (a
+fixed per-iteration cost both grids pay caps it) and holds the package to equal accuracy
+instead ("Adaptive grid at equal accuracy" in bench_imaging: each grid at the iterations it
+needs for Table 2, >= 8x asked). This module measures the cost model behind the ratios on the
+Table 2 covariance (one range bin, one thread):
 
 - the time of one SAMV-2 iteration against the number of grid points ``G``, for the package's
   numpy implementation and for the same algorithm with the whole iteration compiled
@@ -188,8 +191,6 @@ def run(context: BenchContext) -> Section:
             'compiled coarse': lambda: compiled_coarse.power(covariances, *grids['coarse']),
             'compiled window': lambda: compiled.power(covariances, *grids['window']),
             'compiled dense': lambda: compiled.power(covariances, *grids['dense']),
-            'compiled dense x4 iterations': lambda: compiled.power(
-                covariances, *grids['dense'], 4 * estimator.iterations),
         })
     run_times = interleaved_medians(run_functions, repeat=repeat, warmup=2)
     ratio_rows = []
@@ -235,18 +236,15 @@ def run(context: BenchContext) -> Section:
         deviation = float(np.max(np.abs(compiled_power - dense_reference))
                           / np.max(dense_reference))
         same_peak = int(np.argmax(compiled_power)) == int(np.argmax(dense_reference))
-        equal_accuracy = run_times['compiled dense x4 iterations'] / (
-            run_times['compiled coarse'] + run_times['compiled window'])
-        figures['grid_cost.compiled_equal_accuracy_ratio'] = round(equal_accuracy, 2)
         parts.append(
             f'Compiled vs numpy on the dense lattice: max |p_compiled - p_numpy| / max p = '
             f'{deviation:.2g} (float32 products in another order and the sandwich through '
             'chol(R^): the same updates in other roundings, which 20 squared-ratio steps '
             'amplify), same strongest cell: '
-            f'{same_peak}. At equal accuracy rather than equal iterations (the dense lattice '
-            f'needs ~{4 * estimator.iterations} iterations to resolve the Table 2 pair as often '
-            'as the adaptive grid does in 20: "Same accuracy" under Imaging), compiled dense / '
-            f'compiled adaptive = {equal_accuracy:.1f}x.')
+            f'{same_peak}. At equal accuracy the dense lattice needs no more iterations than '
+            'the adaptive grid (the measured sweep in "Adaptive grid at equal accuracy", the same '
+            'detection and criterion for both), so the equal-accuracy ratio is at most about '
+            'the equal-iteration one above, compiled or not.')
     else:
         parts.append('numba is not installed: the compiled rows are missing '
                      '(`pip install -r requirements-bench.txt`).')

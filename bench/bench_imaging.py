@@ -158,6 +158,26 @@ def latency_section(context: BenchContext) -> tuple[str, dict[str, Any]]:
             figures[f'{key}_fps'] = round(1.0 / seconds, 1)
             figures[f'{key}_processed_bins'] = len(result.detected_bins)
             figures[f'{key}_occupied_bins'] = occupied
+    doppler_rows = []
+    for scene, scene_config, scene_samples in (
+            ('busy_scene.yaml', busy.config, busy.frame(0).samples),
+            ('crowded', crowded_config, crowded_samples)):
+        per_component = ImagingPipeline(scene_config, ImagingParams(range_peaks_only=False))
+        one_doppler = ImagingPipeline(scene_config, ImagingParams(range_peaks_only=False,
+                                                                  doppler_components=1))
+        components = per_component.process(scene_samples).doppler_components
+        stage = {name: [] for name in ('per component', 'one Doppler')}
+        for _ in range(5 if context.quick else 21):
+            for name, pipe in (('per component', per_component), ('one Doppler', one_doppler)):
+                stage[name].append(pipe.angle_inputs(scene_samples).timings_s['doppler'])
+        seconds = {name: statistics.median(values) for name, values in stage.items()}
+        cost = seconds['per component'] - seconds['one Doppler']
+        doppler_rows.append([scene, len(components), int(np.sum(components > 1)),
+                             int(components.max(initial=0)), seconds['one Doppler'] * 1e3,
+                             seconds['per component'] * 1e3, cost * 1e3])
+        key = 'imaging.busy' if scene.startswith('busy') else 'imaging.crowded'
+        figures[f'{key}_per_doppler_cost_ms'] = round(cost * 1e3, 3)
+        figures[f'{key}_multi_doppler_bins'] = int(np.sum(components > 1))
     body = ('Table 2 frame (2 targets at 5.05 m, 20 dB), median over '
             f'{repeat} runs, ms:\n\n' + markdown_table(['stage', 'median ms'], rows)
             + '\n\nBusy frames: config/scenarios/busy_scene.yaml (10 targets over range bins '
@@ -167,7 +187,13 @@ def latency_section(context: BenchContext) -> tuple[str, dict[str, Any]]:
               'bins above the range CFAR threshold; the default keeps one bin per profile '
               'peak:\n\n'
             + markdown_table(['frame', 'mode', 'CFAR-occupied bins', 'processed bins',
-                              'points', 'median ms', 'frames/s'], busy_rows))
+                              'points', 'median ms', 'frames/s'], busy_rows)
+            + '\n\nCost of the TDM compensation per Doppler component (the `doppler` stage: '
+              'Doppler spectra, components, tone fit and corrections, then the covariances), '
+              'every CFAR-occupied bin, against one Doppler per bin (`doppler_components: '
+              '1`), medians in turns:\n\n'
+            + markdown_table(['frame', 'bins', 'bins with > 1 component', 'most components',
+                              'one Doppler ms', 'per component ms', 'cost ms'], doppler_rows))
     return body, figures
 
 
@@ -244,40 +270,13 @@ def dense_vs_adaptive_section(context: BenchContext) -> tuple[str, dict[str, Any
               f'{busy_point_iterations:.1f}x (busy): the bound the ratio would reach if each '
               'point-iteration cost the same on both grids (it does not: see docs/imaging.md, '
               '"Adaptive vs dense grid").')
-    # Dense SAMV needs more iterations for the same accuracy: fewer competing atoms let the
-    # adaptive grid's fine stage converge faster. Resolution over the 20 Table 2 seeds.
-    seeds = range(6) if context.quick else range(20)
-    seed_covariances = np.concatenate([bin_covariances(pipeline, table2_frame(seed)[1])
-                                       for seed in seeds])
-    lattice_azimuth = np.degrees(np.broadcast_to(imager.grid.azimuth.fine, imager.grid.fine_shape))
-    step = np.degrees(imager.grid.azimuth.fine_step)
-    params = pipeline.params
-    adaptive_hits = sum(
-        len(d) == 2 for d in (imager.image(c[None]).azimuth_rad for c in seed_covariances))
-    accuracy_rows = [['adaptive', params.iterations, adaptive_hits, adaptive * 1e3, 1.0]]
-    for iterations in ((params.iterations, 40) if context.quick else
-                       (params.iterations, 30, 40, 60, 80)):
-        estimator = Samv(2, iterations, params.noise_floor, params.samv_relaxation)
-        spectra = imager.dense_spectrum(seed_covariances, estimator)
-        hits = sum(two_sources_resolved(spectrum, lattice_azimuth, TABLE2_AZIMUTH_DEG, step)
-                   for spectrum in spectra)
-        seconds = median_seconds(lambda e=estimator: imager.dense_spectrum(covariances, e),
-                                 repeat=3, warmup=1)
-        accuracy_rows.append(['dense', iterations, hits, seconds * 1e3, seconds / adaptive])
-    body += ('\n\nSame accuracy instead of same iterations (Table 2 covariances, '
-             f'{len(seeds)} seeds; resolved as in "Table 2 over seeds"):\n\n'
-             + markdown_table(['grid', 'fine iterations', 'resolved', 'ms per bin',
-                               'time / adaptive'], accuracy_rows))
     body += ('\n\nWhy the ratio stays below the point-iteration count: every SAMV iteration '
              'pays a fixed cost whatever its grid (the 12 x 12 model covariance, inverse and '
              'sandwich; in numpy also ~17 calls), which the few hundred adaptive points do not '
              'amortise; "Adaptive vs dense grid: cost model" measures it, with the iteration '
-             'compiled too, and the ratio it allows; docs/imaging.md has the profile.')
-    matched = [row for row in accuracy_rows[1:] if row[2] >= adaptive_hits]
-    figures_extra = {'imaging.dense_equal_accuracy_ratio': round(matched[0][4], 2)} \
-        if matched else {}
+             'compiled too, and the ratio it allows; docs/imaging.md has the profile. Equal '
+             'accuracy instead of equal iterations: "Adaptive grid at equal accuracy".')
     return body, {
-        **figures_extra,
         'imaging.dense_vs_adaptive_ratio': round(dense / adaptive, 2),
         'imaging.dense_vs_adaptive_ratio_busy': round(
             busy_times['stage dense'] / busy_times['stage adaptive'], 2),
@@ -291,6 +290,143 @@ def dense_vs_adaptive_section(context: BenchContext) -> tuple[str, dict[str, Any
         'imaging.adaptive_samv_ms': round(adaptive * 1e3, 3),
         'imaging.busy_dense_samv_ms': round(busy_times['stage dense'] * 1e3, 3),
         'imaging.busy_adaptive_samv_ms': round(busy_times['stage adaptive'] * 1e3, 3)}
+
+
+#: Seeds of Table 2 an iteration count must resolve (of 20) for "equal accuracy".
+EQUAL_ACCURACY_SEEDS = 20
+EQUAL_ACCURACY_REQUIRED = 19
+#: The swept iteration counts: (coarse, fine) for the adaptive grid, fine for the dense one.
+ADAPTIVE_SWEEP = tuple((coarse, fine) for coarse in (8, 15)
+                       for fine in (5, 10, 15, 20, 25, 30, 40, 60, 80))
+DENSE_SWEEP = (5, 8, 10, 12, 15, 20, 25, 30, 40, 60, 80)
+
+
+def table2_points_resolved(angles: Any, grid: Any) -> int:
+    """Bins (seeds) of a batch whose detections are exactly the two Table 2 targets, each
+    within one fine step (0.82 deg az, 0.74 deg el) of its truth: the pipeline's criterion
+    (``test_table2_two_targets_are_resolved_in_18_of_20_seeds``)."""
+    step_az, step_el = np.degrees(grid.azimuth.fine_step), np.degrees(grid.elevation.fine_step)
+    resolved = 0
+    for index in range(len(angles.noise_power)):
+        mine = angles.bin_index == index
+        azimuth = np.sort(np.degrees(angles.azimuth_rad[mine]))
+        elevation = np.degrees(angles.elevation_rad[mine])
+        resolved += int(len(azimuth) == 2
+                        and np.all(np.abs(azimuth - TABLE2_AZIMUTH_DEG) <= step_az)
+                        and np.all(np.abs(elevation - TABLE2_ELEVATION_DEG) <= step_el))
+    return resolved
+
+
+def table2_spectra_resolved(angles: Any, grid: Any) -> int:
+    """Bins whose fine spectrum (NaN outside the windows read as 0) shows the two targets as
+    two peaks with a >= 3 dB dip between them (:func:`two_sources_resolved`)."""
+    lattice_azimuth = np.degrees(np.broadcast_to(grid.azimuth.fine, grid.fine_shape))
+    step = np.degrees(grid.azimuth.fine_step)
+    return sum(two_sources_resolved(spectrum, lattice_azimuth, TABLE2_AZIMUTH_DEG, step)
+               for spectrum in np.nan_to_num(angles.fine_spectrum, nan=0.0))
+
+
+def first_stable(settings: list[Any], hits: dict[Any, int]) -> Any | None:
+    """The first setting (in sweep order) that resolves enough seeds, as does every later
+    one, or None."""
+    for position, setting in enumerate(settings):
+        if all(hits[other] >= EQUAL_ACCURACY_REQUIRED for other in settings[position:]):
+            return setting
+    return None
+
+
+def equal_accuracy_section(context: BenchContext) -> tuple[str, dict[str, Any]]:
+    """Adaptive vs dense angle stage, each at the iterations it needs for Table 2 (19 / 20).
+
+    The iteration counts come from a sweep measured here (every count on the same 20 seeded
+    Table 2 covariances, as one batch), with the same fine detection and the same criterion
+    for both grids; the chosen counts are then timed on one Table 2 bin, in turns.
+    """
+    config, samples = table2_frame(3)
+    base = ImagingPipeline(config, ImagingParams())
+    covariances = bin_covariances(base, samples)
+    seeds = np.concatenate([bin_covariances(base, table2_frame(seed)[1])
+                            for seed in range(EQUAL_ACCURACY_SEEDS)])
+    grid = base.imager.grid
+    imagers: dict[tuple[str, Any], Any] = {}
+    hits: dict[tuple[str, Any], int] = {}
+    dip_hits: dict[tuple[str, Any], int] = {}
+    for setting in ADAPTIVE_SWEEP:
+        imager = ImagingPipeline(config, ImagingParams(coarse_iterations=setting[0],
+                                                       iterations=setting[1])).imager
+        angles = imager.image(seeds, keep_spectra=True)
+        imagers['adaptive', setting] = imager
+        hits['adaptive', setting] = table2_points_resolved(angles, grid)
+        dip_hits['adaptive', setting] = table2_spectra_resolved(angles, grid)
+    for iterations in DENSE_SWEEP:
+        imager = ImagingPipeline(config, ImagingParams(iterations=iterations)).imager
+        angles = imager.image(seeds, keep_spectra=True, dense=True)
+        imagers['dense', iterations] = imager
+        hits['dense', iterations] = table2_points_resolved(angles, grid)
+        dip_hits['dense', iterations] = table2_spectra_resolved(angles, grid)
+    adaptive_keys = [('adaptive', setting) for setting in ADAPTIVE_SWEEP]
+    dense_keys = [('dense', iterations) for iterations in DENSE_SWEEP]
+    chosen = {}
+    for criterion, counts in (('points', hits), ('dip', dip_hits)):
+        # The adaptive grid has two counts: the first stable fine count of each coarse count
+        # is a candidate, and the faster candidate (timed below) is the one it needs.
+        candidates = [first_stable([key for key in adaptive_keys if key[1][0] == coarse],
+                                   counts) for coarse in sorted({k[1][0] for k in adaptive_keys})]
+        chosen[criterion] = ([key for key in candidates if key is not None],
+                             first_stable(dense_keys, counts))
+    default_key = ('adaptive', (base.params.coarse_iterations, base.params.iterations))
+    equal_iterations_key = ('dense', base.params.iterations)
+    timed = {default_key, equal_iterations_key}
+    for adaptive_candidates, dense_key in chosen.values():
+        timed.update(adaptive_candidates)
+        timed.update([dense_key] if dense_key is not None else [])
+    one_bin = covariances[:1]
+    times = interleaved_medians(
+        {key: (lambda imager=imagers[key], dense=key[0] == 'dense':
+               imager.image(one_bin, dense=dense)) for key in sorted(timed, key=str)},
+        repeat=5 if context.quick else 21, warmup=2)
+    figures: dict[str, Any] = {}
+    summary = []
+    for criterion, (adaptive_candidates, dense_key) in chosen.items():
+        adaptive_key = min(adaptive_candidates, key=lambda key: times[key], default=None)
+        if adaptive_key is None or dense_key is None:
+            summary.append([criterion, 'not reached in the sweep', '', '', '', ''])
+            continue
+        ratio = times[dense_key] / times[adaptive_key]
+        summary.append([criterion, f'{adaptive_key[1][0]} + {adaptive_key[1][1]}',
+                        times[adaptive_key] * 1e3, dense_key[1], times[dense_key] * 1e3, ratio])
+        suffix = '' if criterion == 'points' else '_dip'
+        figures[f'imaging.equal_accuracy_ratio{suffix}'] = round(ratio, 2)
+        figures[f'imaging.equal_accuracy_adaptive_iterations{suffix}'] = \
+            f'{adaptive_key[1][0]}+{adaptive_key[1][1]}'
+        figures[f'imaging.equal_accuracy_dense_iterations{suffix}'] = dense_key[1]
+    equal_iterations = times[equal_iterations_key] / times[default_key]
+    figures['imaging.equal_iterations_stage_ratio'] = round(equal_iterations, 2)
+    sweep_rows = [[f'adaptive, {key[1][0]} coarse + {key[1][1]} fine', hits[key],
+                   dip_hits[key]] for key in adaptive_keys] + [
+        [f'dense, {key[1]}', hits[key], dip_hits[key]] for key in dense_keys]
+    body = (f'The angle stage (power estimation and detection: `AdaptiveGridImager.image`, '
+            'coarse SAMV-2, 2D CFAR, windows, fine SAMV-2 and fine detection; dense = '
+            '`image(dense=True)`, SAMV-2 on the whole lattice and the same fine detection), '
+            'each grid at the iteration counts it needs to resolve Table 2 in >= '
+            f'{EQUAL_ACCURACY_REQUIRED} of {EQUAL_ACCURACY_SEEDS} seeds, found by the sweep '
+            'below (the first count from which every larger one also resolves enough; for '
+            'the adaptive grid the faster of the stable settings with 8 and 15 coarse '
+            'iterations). Two criteria, the same for both grids: "points" (the pipeline\'s: '
+            'exactly two detected points, each within one fine step of its target) and "dip" '
+            '(the fine spectrum shows two peaks with a >= 3 dB dip between them). Timed on '
+            'one Table 2 bin, in turns, one thread:\n\n'
+            + markdown_table(['criterion', 'adaptive iterations (coarse + fine)',
+                              'adaptive ms', 'dense iterations', 'dense ms',
+                              'dense / adaptive'], summary)
+            + f'\n\nEqual iterations (the defaults, {base.params.coarse_iterations} + '
+              f'{base.params.iterations} adaptive, {base.params.iterations} dense, both with '
+              f'detection): {times[default_key] * 1e3:.2f} / '
+              f'{times[equal_iterations_key] * 1e3:.2f} ms = {equal_iterations:.1f}x. '
+              'The issue asks >= 8x at equal accuracy: see docs/imaging.md for why it is not '
+              'reached.\n\nSweep (seeds of 20 resolved):\n\n'
+            + markdown_table(['grid, iterations', 'points', 'dip'], sweep_rows))
+    return body, figures
 
 
 def estimator_times_section(context: BenchContext) -> tuple[str, dict[str, Any]]:
@@ -545,6 +681,7 @@ def run(context: BenchContext) -> Section:
     parts, figures = [], {}
     for title, function in (('Latency and throughput', latency_section),
                             ('Adaptive grid vs dense grid', dense_vs_adaptive_section),
+                            ('Adaptive grid at equal accuracy', equal_accuracy_section),
                             ('Estimator times (paper Table 3)', estimator_times_section),
                             ('Peers on the same data', peers_section),
                             ('Table 2 over seeds', table2_section),

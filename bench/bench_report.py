@@ -124,8 +124,8 @@ def measure_imaging(quick: bool) -> dict[str, float]:
     figures['adaptive_ms'] = adaptive * 1e3
     figures['dense_speedup'] = dense / adaptive
     # Imaging paper Tables 4-5: two people 6.5 m away, about 4 degrees apart, walking at
-    # different speeds (static ones vanish with the clutter removal). Judged on azimuth: the
-    # TDM compensation of a bin holding two speeds biases the elevation (docs/imaging.md).
+    # different speeds (static ones vanish with the clutter removal). Judged on azimuth (each
+    # Doppler component has its own TDM correction; docs/imaging.md measures the elevation).
     people = ((6.5, -2.0, 0.0, 0.4), (6.5, 2.0, 0.0, -0.3))
     params = ImagingParams()
     frames = [Simulator(two_target_scene(people, 100 + seed)).frame(0).samples
@@ -315,9 +315,11 @@ ROWS = [
         'about 1 s per frame', 'imaging.dense_speedup',
         lambda f: f'{f["imaging.dense_speedup"]:.1f}x (dense {f["imaging.dense_ms"]:.1f} ms, '
                   f'adaptive {f["imaging.adaptive_ms"]:.2f} ms)',
-        'Table 2 frame, same estimator and iterations, dense = whole fine lattice; compiled '
-        'SAMV and the ceiling any implementation reaches: "Adaptive vs dense grid: cost '
-        'model"'),
+        'Table 2 frame, same estimator and iterations (SAMV only), dense = whole fine '
+        'lattice. The criterion the package is held to is equal accuracy (each grid at the '
+        'iterations it needs for Table 2 in >= 19 / 20 seeds, angle stage with detection, '
+        '>= 8x asked): "Adaptive grid at equal accuracy" in the imaging section; compiled SAMV '
+        'and the ceiling any implementation reaches: "Adaptive vs dense grid: cost model"'),
     Row('Whole imaging pipeline per frame', '58 ms of power estimation alone (MATLAB)',
         'imaging.imaging_latency_ms', lambda f: f'{f["imaging.imaging_latency_ms"]:.2f} ms',
         'Table 2 frame: range FFT, CFAR, Doppler, coarse + fine SAMV-2, points'),
