@@ -6,11 +6,13 @@ import dataclasses
 
 import numpy as np
 import pytest
+from test_import_dca1000 import cfg_text
 from test_import_ifx import shape_document
 
 from fmcw_radar.core.array_geometry import angle_support
 from fmcw_radar.core.config import RadarConfig, load_radar_config
 from fmcw_radar.core.imaging import ImagingParams, ImagingPipeline
+from fmcw_radar.core.io.importers import config_from_mmwave_cfg
 from fmcw_radar.core.io.importers.ifx import config_from_ifx_json
 from fmcw_radar.core.simulation import Noise, Scenario, Simulator, Target
 
@@ -118,3 +120,17 @@ def test_planar_arrays_keep_the_2d_grid(iwr6843) -> None:
     bgt = ImagingPipeline(config_from_ifx_json(shape_document()))
     assert bgt.angle_support.kind == 'planar'
     assert bgt.imager.grid.fine_shape == (54, 171)
+
+
+def test_importer_configurations_get_the_grid_of_their_array() -> None:
+    """A DCA1000 capture's cfg decides its array: TX1 only (1 x 4, a row) is azimuth-only, the
+    IWR6843ISK's three TX are planar."""
+    one_tx = cfg_text(channelCfg='15 1 0', chirpCfg='', frameCfg='0 0 8 0 50 1 0')
+    one_tx += 'chirpCfg 0 0 0 0 0 0 0 1\n'
+    linear, _, _ = config_from_mmwave_cfg(one_tx)
+    assert linear.num_virtual == 4
+    pipeline = ImagingPipeline(linear)
+    assert pipeline.angle_support.angles == 'azimuth'
+    assert pipeline.imager.grid.fine_shape == (1, 171)
+    planar, _, _ = config_from_mmwave_cfg(cfg_text())
+    assert ImagingPipeline(planar).angle_support.kind == 'planar'
