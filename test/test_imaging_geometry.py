@@ -134,3 +134,27 @@ def test_importer_configurations_get_the_grid_of_their_array() -> None:
     assert pipeline.imager.grid.fine_shape == (1, 171)
     planar, _, _ = config_from_mmwave_cfg(cfg_text())
     assert ImagingPipeline(planar).angle_support.kind == 'planar'
+
+
+def test_process_and_plots_of_a_linear_array_bag(iwr6843, tmp_path) -> None:
+    """`process --plot` on a 1 TX x 4 RX bag: azimuth-only clouds, a note, the pictures."""
+    import warnings
+
+    from fmcw_radar.cli.main import main
+    from fmcw_radar.core.io.simulated import write_simulated_bag
+    from fmcw_radar.core.offline import evaluate
+
+    config = with_tx_order(iwr6843, (0,))
+    scenario = Scenario(radar=config, num_frames=2, seed=1, noise=Noise(snr_db=20.0),
+                        targets=(Target(range_m=3.0, azimuth_deg=-20.0, elevation_deg=0.0,
+                                        velocity_mps=0.8),))
+    write_simulated_bag(Simulator(scenario, config), tmp_path / 'in')
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        assert main(['process', str(tmp_path / 'in'), '--out', str(tmp_path / 'out'),
+                     '--plot', str(tmp_path / 'plots')]) == 0
+    clouds = evaluate.read_points(tmp_path / 'out')
+    assert len(clouds) == 2
+    for points in clouds.values():
+        assert len(points) == 1 and points['elevation'][0] == 0.0 and points['z'][0] == 0.0
+    assert (tmp_path / 'plots' / 'angle_spectra.png').exists()

@@ -196,6 +196,10 @@ def plot_range_profile(range_m: np.ndarray, profile_db: np.ndarray, threshold_db
     return _save(figure, path)
 
 
+#: Drawn extent of an angle axis the array does not measure (a 1D grid), deg.
+ONE_POINT_AXIS_DEG = 10.0
+
+
 def _draw_spectrum(axis: plt.Axes, spectrum: AngleSpectrum, reference_db: float,
                    dynamic_range_db: float) -> matplotlib.cm.ScalarMappable:
     """Draw grid cells as rectangles coloured by power relative to ``reference_db``."""
@@ -204,8 +208,9 @@ def _draw_spectrum(axis: plt.Axes, spectrum: AngleSpectrum, reference_db: float,
 
     az = np.degrees(np.asarray(spectrum.azimuth_rad, dtype=float))
     el = np.degrees(np.asarray(spectrum.elevation_rad, dtype=float))
-    width = np.degrees(spectrum.azimuth_step_rad)
-    height = np.degrees(spectrum.elevation_step_rad)
+    # An axis the array does not measure has one point and step 0: draw it as a band.
+    width = np.degrees(spectrum.azimuth_step_rad) or ONE_POINT_AXIS_DEG
+    height = np.degrees(spectrum.elevation_step_rad) or ONE_POINT_AXIS_DEG
     level = _decibels(spectrum.power) - reference_db
     # One rectangle per grid point works for a full coarse grid and for scattered fine windows.
     cells = [Rectangle((a - width / 2, e - height / 2), width, height) for a, e in zip(az, el,
