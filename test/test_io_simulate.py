@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import time
 from pathlib import Path
 
 import numpy as np
@@ -32,9 +34,10 @@ def test_simulate_command_writes_frames_config_and_truth(tmp_path: Path, storage
                                                          capsys) -> None:
     out = tmp_path / 'sim'
     assert main(['simulate', 'table2_two_targets', '--out', str(out), '--storage', storage,
-                 '--frames', '3']) == 0
+                 '--frames', '3', '--start-time', '1700000000.25']) == 0
     assert '3 frames' in capsys.readouterr().out
-    simulator = Simulator(load_scenario('table2_two_targets'))
+    simulator = Simulator(dataclasses.replace(load_scenario('table2_two_targets'),
+                                              start_time_s=1700000000.25))
     with BagReader(out) as reader:
         assert reader.topics == {
             TOPIC_FRAMES: messages.IMAGE, TOPIC_CONFIG: messages.STRING,
@@ -71,6 +74,34 @@ def test_simulate_command_writes_frames_config_and_truth(tmp_path: Path, storage
                                       expected.range_m[:, 5, 2])
         np.testing.assert_array_equal(truth.chirp_velocities_mps,
                                       expected.chirp_velocities_mps)
+
+
+def test_simulate_stamps_start_now_or_at_start_time_and_are_never_zero(tmp_path: Path,
+                                                                        capsys) -> None:
+    before = time.time()
+    assert main(['simulate', 'table2_two_targets', '--out', str(tmp_path / 'now'),
+                 '--frames', '2', '--quiet']) == 0
+    after = time.time()
+    period_ns = round(Simulator(load_scenario('table2_two_targets')).config.frame_period_s * 1e9)
+    with BagReader(tmp_path / 'now') as reader:
+        records = [(log_ns, message.header.stamp) for _, _, log_ns, message in
+                   reader.messages([TOPIC_FRAMES, TOPIC_TRUTH_TARGETS])]
+    stamps = [stamp.sec * 10**9 + stamp.nanosec for _, stamp in records]
+    assert min(log_ns for log_ns, _ in records) > 0 and min(stamps) > 0
+    first = min(stamps)
+    # Frame 0 at the wall-clock time of the run (whole milliseconds), frame 1 a period later.
+    assert before - 1e-3 <= first * 1e-9 <= after
+    assert sorted(set(stamps)) == [first, first + period_ns]
+    # --start-time: exactly; 0 (tf2's "latest") and negative times are refused.
+    assert main(['simulate', 'table2_two_targets', '--out', str(tmp_path / 'fixed'),
+                 '--frames', '1', '--quiet', '--start-time', '1700000000.5']) == 0
+    assert [frame.stamp_ns for _, frame in read_frames(tmp_path / 'fixed')] == \
+        [1_700_000_000_500_000_000]
+    for bad in ('0', '-3', 'soon'):
+        assert main(['simulate', 'table2_two_targets', '--out', str(tmp_path / f'bad{bad}'),
+                     '--frames', '1', '--start-time', bad]) == 2
+        assert '--start-time' in capsys.readouterr().err
+        assert not (tmp_path / f'bad{bad}').exists()
 
 
 def test_simulate_real_preset_without_truth_and_frame_id(tmp_path: Path) -> None:

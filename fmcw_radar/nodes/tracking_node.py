@@ -65,7 +65,8 @@ def sample_stamps_ns(frame: RadarFrame, times_s: np.ndarray) -> np.ndarray:
     """Integer nanosecond stamps of output samples at absolute times ``times_s`` (s).
 
     The offset from the frame stamp is taken in float64 and added to the integer stamp, so the
-    stamps keep nanosecond resolution although ``times_s`` is in seconds since the epoch.
+    stamps keep the resolution of ``times_s`` itself: float64 seconds since the epoch resolve
+    about 0.24 us at today's wall-clock stamps.
     """
     offsets = np.asarray(times_s, dtype=np.float64) - frame.stamp_ns * 1e-9
     return frame.stamp_ns + np.rint(offsets * 1e9).astype(np.int64)

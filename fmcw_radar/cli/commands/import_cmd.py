@@ -27,21 +27,28 @@ from fmcw_radar.core.io.messages import DEFAULT_FRAME_ID
 SOURCE = 'fmcw-radar import'
 
 
-def _start_ns(text: str | None) -> int | None:
+def start_time_ns(text: str | None, source: str = SOURCE) -> int | None:
+    """``--start-time SECONDS`` (Unix seconds, >= 0) as integer nanoseconds; None if not given.
+
+    Raises
+    ------
+    ConfigError
+        If the text is not a number of seconds in 0 .. 1e10.
+    """
     if text is None:
         return None
     try:
         seconds = float(text)
     except ValueError:
         raise ConfigError('--start-time', text, 'seconds since the Unix epoch (>= 0)',
-                          SOURCE) from None
+                          source) from None
     if not 0 <= seconds < 1e10:
-        raise ConfigError('--start-time', text, 'seconds since the Unix epoch (>= 0)', SOURCE)
+        raise ConfigError('--start-time', text, 'seconds since the Unix epoch (>= 0)', source)
     return round(seconds * 1e9)
 
 
 def _run(args: argparse.Namespace) -> int:
-    start_ns = _start_ns(args.start_time)
+    start_ns = start_time_ns(args.start_time)
     if args.iq_swap:
         if args.iq_order not in (None, 'qi'):
             raise ConfigError('--iq-swap', True, f'not with --iq-order {args.iq_order}', SOURCE)

@@ -3,13 +3,20 @@
 Topics (docs/raw-frames.md): ``/radar/frames`` (sensor_msgs/Image), ``/radar/config``
 (std_msgs/String YAML, transient local), ``/radar/truth/targets`` (PointCloud2),
 ``/radar/truth/chirp_ranges`` and ``/radar/truth/chirp_velocities`` (Float64MultiArray).
+
+Stamps start at ``--start-time``, else at the scenario's ``start_time_s`` when it sets one, else
+at the current wall-clock time (whole milliseconds), like a real recording: a stamp of zero
+means "the latest transform" to tf2, so it is never written.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
+import time
 
+from fmcw_radar.cli.commands.import_cmd import start_time_ns
 from fmcw_radar.core.config import ConfigError
 from fmcw_radar.core.io import BagError
 from fmcw_radar.core.io.bag import STORAGES
@@ -17,6 +24,8 @@ from fmcw_radar.core.io.messages import DEFAULT_FRAME_ID
 from fmcw_radar.core.io.simulated import write_simulated_bag
 from fmcw_radar.core.simulation import Simulator, load_scenario
 from fmcw_radar.core.simulation.scenario import MAX_FRAMES
+
+SOURCE = 'fmcw-radar simulate'
 
 
 def _frames_argument(text: str) -> int:
@@ -29,8 +38,29 @@ def _frames_argument(text: str) -> int:
     return value
 
 
+def start_time_s(requested: str | None, scenario_start_s: float) -> float:
+    """Stamp of frame 0 (Unix seconds, > 0): ``--start-time``, the scenario's, or now.
+
+    Raises
+    ------
+    ConfigError
+        If ``--start-time`` is not a positive number of seconds.
+    """
+    start_ns = start_time_ns(requested, SOURCE)
+    if start_ns is not None:
+        if start_ns <= 0:
+            raise ConfigError('--start-time', requested, 'seconds since the Unix epoch (> 0: a '
+                              'zero stamp means "latest" to tf2)', SOURCE)
+        return start_ns * 1e-9
+    if scenario_start_s > 0:
+        return scenario_start_s
+    return round(time.time(), 3)
+
+
 def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
+    scenario = dataclasses.replace(
+        scenario, start_time_s=start_time_s(args.start_time, scenario.start_time_s))
     simulator = Simulator(scenario)
     total = args.frames or simulator.num_frames
     show = sys.stderr.isatty() and not args.quiet
@@ -81,6 +111,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="frames to write (default: the scenario's num_frames/duration)")
     parser.add_argument('--frame-id', default=DEFAULT_FRAME_ID,
                         help=f'header.frame_id of the messages (default {DEFAULT_FRAME_ID})')
+    parser.add_argument('--start-time', metavar='SECONDS',
+                        help="stamp of frame 0, Unix seconds > 0 (default: the scenario's "
+                             'start_time_s when set, else the current time)')
     parser.add_argument('--no-truth', action='store_true', help='omit the ground-truth topics')
     parser.add_argument('--quiet', action='store_true', help='print nothing on success')
     parser.set_defaults(func=_run)

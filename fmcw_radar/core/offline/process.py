@@ -302,7 +302,11 @@ def _input_config(reader: BagReader, fallback: RadarConfig | None,
 
 # ---- tracking output ------------------------------------------------------------------------
 def _chirp_stamps_ns(frame: RadarFrame, times_s: np.ndarray) -> np.ndarray:
-    """Nanosecond stamps of absolute chirp times, exact to the frame stamp's nanosecond."""
+    """Nanosecond stamps of absolute chirp times (s), offsets from the frame stamp.
+
+    Exact to the resolution of ``times_s`` itself: float64 seconds since the epoch resolve
+    about 0.24 us at today's wall-clock stamps (to the ns near t = 0).
+    """
     offsets = np.asarray(times_s, dtype=np.float64) - frame.stamp_ns * 1e-9
     return frame.stamp_ns + np.rint(offsets * 1e9).astype(np.int64)
 
