@@ -45,12 +45,17 @@ class RadarFrame:
     chirp_offsets_s : ndarray or None, shape (chirps_per_frame, num_tx)
         Start of each chirp relative to ``stamp_ns`` when it differs from the configured
         uniform timing (``RadarConfig.chirp_start_times_s``), e.g. a recording with jitter.
+    missing_bytes : int
+        Bytes of the frame that never arrived from the device and were zero-filled (only a
+        source that publishes incomplete frames sets it, e.g. ``dca1000.publish_incomplete``);
+        0 for a complete frame.
     """
 
     samples: np.ndarray
     stamp_ns: int
     sequence: int = 0
     chirp_offsets_s: np.ndarray | None = None
+    missing_bytes: int = 0
 
     def chirp_times_s(self, config: RadarConfig) -> np.ndarray:
         """Absolute start time of each chirp, shape (chirps, num_tx), seconds."""
