@@ -1,6 +1,8 @@
 """``fmcw-radar emulate SCENARIO``: a radar front end on a pseudo-terminal or a loopback socket.
 
-Streams the scenario's simulated frames on the serial wire protocol (docs/serial-protocol.md)
+``--device dca1000`` emulates a TI radar + DCA1000EVM instead (its CLI on a pty, the card on
+loopback UDP; :mod:`fmcw_radar.cli.dca1000_emulate`). The default, ``--device serial``,
+streams the scenario's simulated frames on the serial wire protocol (docs/serial-protocol.md)
 in real time, with optional faults, until interrupted (or ``--frames`` / ``--duration``). The
 first line printed is where to connect: ``pty /dev/pts/N (link PATH)`` or
 ``serving socket://127.0.0.1:PORT``.
@@ -13,6 +15,7 @@ import signal
 import sys
 from types import FrameType
 
+from fmcw_radar.cli.dca1000_emulate import add_arguments as add_dca1000_arguments
 from fmcw_radar.core.config import ConfigError
 from fmcw_radar.core.device import AdcScaler, DeviceEmulator, PtyTransport, SocketTransport
 from fmcw_radar.core.device.transports import Transport, parse_socket_url
@@ -36,6 +39,12 @@ def open_transport(port: str, link: str | None) -> Transport:
 def _run(args: argparse.Namespace) -> int:
     from fmcw_radar.core.simulation import Simulator, load_scenario
 
+    if args.device == 'dca1000':
+        from fmcw_radar.cli.dca1000_emulate import run_dca1000
+        return run_dca1000(args)
+    if args.scenario is None:
+        raise ConfigError('scenario', None, 'a scenario file or name (required with --device '
+                          'serial)')
     scenario = load_scenario(args.scenario)
     simulator = Simulator(scenario)
     config = simulator.config
@@ -85,17 +94,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         'emulate', help='emulate a radar front end on a pty or loopback socket',
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('scenario', help='scenario YAML file or name in config/scenarios')
+    parser.add_argument('scenario', nargs='?',
+                        help='scenario YAML file or name in config/scenarios (dca1000: '
+                             'default demo_room_60ghz, or --capture)')
+    parser.add_argument('--device', choices=['serial', 'dca1000'], default='serial',
+                        help='serial: this package\'s wire protocol (default); dca1000: a TI '
+                             'radar CLI on a pty + a DCA1000 card on loopback UDP')
     parser.add_argument('--port', default='pty',
                         help="'pty' (default) or socket://127.0.0.1:PORT (loopback only; "
                              'PORT 0 picks a free one)')
     parser.add_argument('--link', help='with a pty: keep a symlink at this path, re-created '
                                        'at each replug (the driver reopens the same path)')
     parser.add_argument('--faults', default='',
-                        help='comma-separated NAME=VALUE: bit_flip, drop, truncate, garbage, '
-                             'fake_sync, stall (probabilities per frame), bit_flips_max, '
-                             'drop_max_bytes, garbage_max_bytes, stall_s, disconnect_every_s, '
-                             'disconnect_s, seed')
+                        help='comma-separated NAME=VALUE. serial: bit_flip, drop, truncate, '
+                             'garbage, fake_sync, stall (probabilities per frame), '
+                             'bit_flips_max, drop_max_bytes, garbage_max_bytes, stall_s, '
+                             'disconnect_every_s, disconnect_s, seed. dca1000: drop, reorder, '
+                             'duplicate (per packet), stall, stall_s, async_error, '
+                             'async_error_after, cli_error=COMMAND, cli_silent=COMMAND, '
+                             'card_silent=1, card_garbage=1, seed')
     parser.add_argument('--format', choices=sorted(FORMATS), default='int16',
                         help='payload sample format (default int16 ADC counts)')
     parser.add_argument('--adc-scale', type=float, default=None,
@@ -106,4 +123,5 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument('--frames', type=int, default=None, help='stop after N frames')
     parser.add_argument('--duration', type=float, default=None, help='stop after S seconds')
     parser.add_argument('--quiet', action='store_true', help='no progress messages on stderr')
+    add_dca1000_arguments(parser)
     parser.set_defaults(func=_run)

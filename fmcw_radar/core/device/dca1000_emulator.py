@@ -8,8 +8,11 @@
   resets its byte count at RECORD_START and streams only while recording.
 - **Stream**: frame ``k`` is sent when its last chirp has ended (``start + k * period +
   acquisition``), cut into packets of ``packet_bytes`` payload bytes with the sequence number and
-  byte count of the real card; without ``flush`` a packet may end one frame and start the next
-  (the remainder waits for the next frame), with it each frame's tail goes out at once.
+  byte count of the real card. With ``flush`` (default) each frame's last, shorter packet goes
+  out at once, as the card's flush timer does when the radar pauses between frames. Without
+  it the remainder goes out with the next frame's data, so one packet ends frame ``k`` and
+  starts frame ``k + 1``, as with back-to-back frames (continuous chirping); the frames then
+  complete one period late, which the stamps do not model.
 - **Faults** (:class:`Dca1000Faults`): dropped, reordered and duplicated packets, stalls (the
   frames due meanwhile are lost, the byte count moves on), an unsolicited SYSTEM_ERROR, a CLI
   that refuses or never answers a command, a card that never answers or answers garbage.
@@ -248,6 +251,11 @@ class Dca1000Emulator:
     def cli_path(self) -> str | None:
         """What the driver opens as its CLI port (None without a CLI)."""
         return self.pty.path if self.pty is not None else None
+
+    @property
+    def streaming(self) -> bool:
+        """The sensor runs and the card records (the driver has not stopped them)."""
+        return self._active()[0]
 
     def describe(self) -> str:
         cli = f'CLI {self.pty.describe()}; ' if self.pty is not None else 'no CLI; '

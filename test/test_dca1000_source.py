@@ -1,0 +1,266 @@
+"""The live dca1000 source against the emulated radar + card on loopback (no hardware)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from dca1000_harness import LIVE_CFG, Loopback
+from test_import_dca1000 import cfg_text
+
+from fmcw_radar.core.config import ConfigError
+from fmcw_radar.core.device.dca1000_emulator import Dca1000Faults, parse_dca1000_faults
+from fmcw_radar.core.device.dca1000_source import Dca1000FrameSource
+from fmcw_radar.core.io.importers import load_dca1000_capture
+
+
+def imported(loop: Loopback) -> list:
+    return load_dca1000_capture(loop.record, loop.cfg_path).frames
+
+
+def test_frames_are_bit_identical_to_the_import_of_the_same_bytes(tmp_path: Path) -> None:
+    loop = Loopback(tmp_path, max_frames=30)
+    loop.run(loop.frames_closed(30))
+    assert len(loop.frames) == 30, loop.events
+    reference = imported(loop)
+    for frame in loop.frames:
+        np.testing.assert_array_equal(frame.samples, reference[frame.sequence].samples)
+        assert frame.samples.dtype == np.complex64 and frame.missing_bytes == 0
+    assert [frame.sequence for frame in loop.frames] == list(range(30))
+    stamps = np.array([frame.stamp_ns for frame in loop.frames])
+    assert np.all(np.diff(stamps) > 0)
+    # Stamps follow the frame period once the window has a few frames (20 ms frames).
+    assert np.allclose(np.diff(stamps[5:]), 20e6, atol=2e6)
+    # The documented bring-up, in order, and the clean stop.
+    commands = loop.emulator.stats.commands
+    assert commands[:4] == ['SYSTEM_CONNECT', 'READ_FPGA_VERSION', 'CONFIG_PACKET_DATA',
+                            'CONFIG_FPGA_GEN']
+    assert commands[-2:] == ['RECORD_START', 'RECORD_STOP']
+    lines = loop.emulator.stats.cli_lines
+    assert lines[:2] == ['sensorStop', 'flushCfg'] and lines[-2:] == ['sensorStart',
+                                                                      'sensorStop']
+    assert any('FPGA version 2.8' in message for message in loop.messages('info'))
+
+
+def test_packet_faults_give_exact_counters_and_no_torn_frame(tmp_path: Path) -> None:
+    faults = parse_dca1000_faults('drop=0.01,reorder=0.02,duplicate=0.02,seed=11')
+    # Without flush, packets span frames (one packet ends frame k and starts k + 1).
+    loop = Loopback(tmp_path, faults=faults, max_frames=80, flush=False)
+    loop.run(loop.emulator_done(80), timeout_s=20.0)
+    hit = loop.emulator.stats.frames_with_drops
+    stats = loop.source.assembler.stats
+    assert loop.emulator.stats.packets_dropped > 5 and hit
+    assert stats.frames_incomplete + stats.frames_lost == len(hit)
+    assert stats.frames_complete == 80 - len(hit)
+    assert sorted(frame.sequence for frame in loop.frames) == sorted(set(range(80)) - hit)
+    reference = imported(loop)
+    for frame in loop.frames:                         # the frames around each fault intact
+        np.testing.assert_array_equal(frame.samples, reference[frame.sequence].samples)
+    assert stats.duplicate_packets + stats.stale_packets == \
+        loop.emulator.stats.packets_duplicated
+    assert stats.late_packets >= 1
+
+
+def test_incomplete_frames_are_published_zero_filled_when_asked(tmp_path: Path) -> None:
+    faults = Dca1000Faults(drop=0.02, seed=4)
+    loop = Loopback(tmp_path, faults=faults, max_frames=40,
+                    source_options={'publish_incomplete': True})
+    loop.run(loop.emulator_done(40))
+    hit = loop.emulator.stats.frames_with_drops
+    incomplete = [frame for frame in loop.frames if frame.missing_bytes]
+    assert {frame.sequence for frame in incomplete} == hit
+    assert [frame.sequence for frame in loop.frames] == list(range(40))
+    reference = imported(loop)
+    for frame in incomplete:
+        expected = reference[frame.sequence].samples
+        zero = frame.samples == 0
+        assert zero.any() and np.array_equal(frame.samples[~zero], expected[~zero])
+
+
+def test_a_stalled_stream_counts_the_lost_frames_from_the_byte_count(tmp_path: Path) -> None:
+    faults = Dca1000Faults(stall=0.1, stall_s=0.1, seed=2)
+    loop = Loopback(tmp_path, faults=faults, max_frames=60)
+    sent = loop.emulator.stats
+    stats = loop.source.assembler.stats
+    loop.run(loop.emulator_done(60), timeout_s=20.0)
+    stalled = sent.frames_stalled
+    assert stalled
+    # Lost frames are known from the next byte count: a stall at the very end is not seen.
+    last = max(frame.sequence for frame in loop.frames)
+    assert stats.frames_lost == len({k for k in stalled if k < last})
+    assert stats.frames_incomplete == 0
+    assert sorted(frame.sequence for frame in loop.frames) == sorted(set(range(60)) - stalled)
+    stamps = np.array([frame.stamp_ns for frame in loop.frames])
+    sequences = np.array([frame.sequence for frame in loop.frames])
+    # Across each gap the stamps still follow the frame numbers (20 ms each).
+    assert np.allclose(np.diff(stamps[5:]) / np.diff(sequences[5:]), 20e6, atol=2.5e6)
+
+
+def test_two_cards_on_different_addresses_captured_at_once(tmp_path: Path) -> None:
+    (tmp_path / 'a').mkdir()
+    (tmp_path / 'b').mkdir()
+    first = Loopback(tmp_path / 'a', max_frames=25, seed=1)
+    second = Loopback(tmp_path / 'b', max_frames=25, seed=2)
+    assert first.card_ip != second.card_ip
+    for loop in (first, second):
+        loop.emulator.start()
+        loop.source.start()
+    deadline = time.monotonic() + 15
+    while time.monotonic() < deadline and (len(first.frames) < 25 or len(second.frames) < 25):
+        time.sleep(0.02)
+    for loop in (first, second):
+        loop.source.stop()
+        loop.emulator.close()
+        assert len(loop.frames) == 25, loop.events
+        reference = imported(loop)
+        for frame in loop.frames:
+            np.testing.assert_array_equal(frame.samples, reference[frame.sequence].samples)
+        assert loop.source.counters.rejected_datagrams == 0
+
+
+def test_datagrams_from_other_senders_are_counted_and_dropped(tmp_path: Path) -> None:
+    import socket
+    loop = Loopback(tmp_path, max_frames=30)
+    stray = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    stray.bind(('127.0.0.1', 0))
+    sent = []
+
+    def until() -> bool:
+        if loop.source.streaming and len(sent) < 20:
+            # A spoofed packet with a plausible header, from the wrong address.
+            stray.sendto(bytes(10) + b'\x7f' * 1456, ('127.0.0.1', loop.data_port))
+            sent.append(1)
+        return len(loop.frames) >= 30
+
+    loop.run(until)
+    stray.close()
+    assert len(loop.frames) == 30
+    assert loop.source.counters.rejected_datagrams == len(sent) == 20
+    reference = imported(loop)
+    for frame in loop.frames:
+        np.testing.assert_array_equal(frame.samples, reference[frame.sequence].samples)
+    assert any('dropping datagrams from 127.0.0.1' in m for m in loop.messages('warn'))
+
+
+def test_an_async_card_error_is_decoded_and_reported(tmp_path: Path) -> None:
+    loop = Loopback(tmp_path, faults=Dca1000Faults(async_error=0x80, async_error_after=5),
+                    max_frames=20)
+    loop.run(loop.frames_closed(20))
+    assert loop.source.extras()['card_last_error'] == '0x0080'
+    assert loop.source.extras()['card_system_errors'] == 1
+    assert any('DDR buffer full' in message for message in loop.messages('error'))
+    assert len(loop.frames) == 20              # the stream goes on
+
+
+def test_a_restart_works_without_power_cycling(tmp_path: Path) -> None:
+    loop = Loopback(tmp_path, max_frames=None)
+    loop.emulator.start()
+    try:
+        for round_number in (1, 2):
+            loop.source.start()
+            deadline = time.monotonic() + 10
+            while time.monotonic() < deadline and len(loop.frames) < 10 * round_number:
+                time.sleep(0.02)
+            loop.source.stop()
+            assert not loop.source.running and not loop.source.failed, loop.events
+            assert len(loop.frames) >= 10 * round_number
+            count = len(loop.frames)
+        sequences = [frame.sequence for frame in loop.frames]
+        assert sequences == sorted(sequences) and len(set(sequences)) == count
+    finally:
+        loop.emulator.close()
+    assert loop.emulator.stats.commands.count('RECORD_START') == 2
+    assert loop.emulator.stats.commands.count('RECORD_STOP') == 2
+    assert loop.emulator.stats.cli_lines.count('sensorStart') == 2
+
+
+def test_without_a_cli_only_the_card_is_driven(tmp_path: Path) -> None:
+    loop = Loopback(tmp_path, cli=False, max_frames=15, source_options={'cli_port': 'none'})
+    loop.run(loop.frames_closed(15))
+    assert len(loop.frames) == 15 and loop.emulator.stats.cli_lines == []
+    assert 'configured elsewhere' in loop.source.hardware_id
+
+
+# ---- bad input: each a clear error, never a hang, never a crash -------------------------------
+def failed_start(tmp_path: Path, timeout_s: float = 15.0, **options) -> Loopback:
+    loop = Loopback(tmp_path, **options)
+    started = time.monotonic()
+    loop.run(lambda: False, timeout_s=timeout_s)
+    assert time.monotonic() - started < timeout_s - 1, 'the source hung'
+    assert loop.source.failed and loop.source.finished, loop.events
+    assert loop.frames == []
+    assert loop.messages('error') == [loop.source.finished]
+    return loop
+
+
+def test_a_card_that_never_answers(tmp_path: Path) -> None:
+    loop = failed_start(tmp_path, faults=Dca1000Faults(card_silent=True),
+                        source_options={'card_timeout_s': 0.2, 'card_attempts': 2})
+    message = loop.source.finished
+    assert 'no valid answer from the DCA1000' in message and 'SYSTEM_CONNECT' in message
+    assert loop.card_ip in message and '127.0.0.1' in message     # what to check
+    assert loop.emulator.stats.cli_lines[-1] == 'sensorStop' or 'sensorStart' not in \
+        loop.emulator.stats.cli_lines
+
+
+def test_garbage_acks(tmp_path: Path) -> None:
+    loop = failed_start(tmp_path, faults=Dca1000Faults(card_garbage=True),
+                        source_options={'card_timeout_s': 0.2, 'card_attempts': 2})
+    assert '2 malformed or mismatched acks' in loop.source.finished
+    assert loop.source.card is not None and loop.source.card.bad_acks == 2
+
+
+def test_a_cli_that_refuses_a_line(tmp_path: Path) -> None:
+    loop = failed_start(tmp_path, faults=Dca1000Faults(cli_error='profileCfg'))
+    message = loop.source.finished
+    line = next(number for number, text in loop.cfg.commands if text.startswith('profileCfg'))
+    assert f'line {line}:' in message and 'profileCfg 0 60' in message
+    assert loop.emulator.cli_path in message and 'Error -1' in message
+    assert 'RECORD_START' not in loop.emulator.stats.commands     # stopped before the card
+
+
+def test_a_cli_that_never_answers_sensor_start(tmp_path: Path) -> None:
+    loop = failed_start(tmp_path, faults=Dca1000Faults(cli_silent='sensorStart'),
+                        source_options={'start_timeout_s': 0.5})
+    assert "no reply to 'sensorStart' within 0.5 s" in loop.source.finished
+    assert 'profile is invalid' in loop.source.finished
+    # Stopped in reverse order: the card was recording, it gets RECORD_STOP.
+    assert loop.emulator.stats.commands[-2:] == ['RECORD_START', 'RECORD_STOP']
+
+
+def test_a_cli_port_that_does_not_exist(tmp_path: Path) -> None:
+    loop = failed_start(tmp_path, source_options={'cli_port': str(tmp_path / 'ttyNONE')})
+    assert f'cannot open the radar CLI port {tmp_path / "ttyNONE"}' in loop.source.finished
+
+
+def test_a_host_address_that_is_not_ours(tmp_path: Path) -> None:
+    loop = Loopback(tmp_path, source_options={'host_ip': '192.0.2.1'})
+    loop.run(lambda: False, timeout_s=5)
+    assert loop.source.failed
+    assert 'cannot bind the data socket to 192.0.2.1' in loop.source.finished
+    assert 'static address 192.0.2.1' in loop.source.finished
+
+
+@pytest.mark.parametrize('replace, key', [
+    ({'lvdsStreamCfg': ''}, 'lvdsStreamCfg'),
+    ({'profileCfg': '0 60 100 7 40 0 0 70 1 9000 5000 0 0 158'}, 'samples_per_chirp'),
+])
+def test_cfgs_that_do_not_fit_are_refused_before_anything_starts(
+        tmp_path: Path, replace: dict, key: str) -> None:
+    path = tmp_path / 'bad.cfg'
+    path.write_text(cfg_text(**replace))
+    with pytest.raises(ConfigError) as caught:
+        Dca1000FrameSource(path, lambda frame: None, host_ip='127.0.0.1', fpga_ip='127.0.0.2')
+    assert key in caught.value.key
+
+
+def test_the_emulator_refuses_non_loopback_addresses(tmp_path: Path) -> None:
+    from fmcw_radar.core.device.dca1000_emulator import Dca1000Emulator
+    from fmcw_radar.core.protocol.mmwave_cfg import config_from_mmwave_cfg
+    config = config_from_mmwave_cfg(LIVE_CFG)[0]
+    for key, address in (('card_ip', '192.168.33.180'), ('host_ip', '10.0.0.1')):
+        with pytest.raises(ConfigError) as caught:
+            Dca1000Emulator(config, lambda k: None, **{key: address})
+        assert caught.value.key == key
