@@ -117,7 +117,8 @@ def _start_nodes(env: dict[str, str], logs: Path, reliability: str
     ros = ['--ros-args', '-r', f'__ns:={NAMESPACE}', '--log-level', 'warn']
     qos = ['-p', f'qos.subscriber.reliability:={reliability}'] if reliability else []
     arguments = {
-        'driver_node': ['-p', 'source:=simulator', '-p', 'scenario:=demo_two_movers_60ghz'],
+        'driver_node': ['-p', 'source:=simulator',
+                        '-p', 'simulator.scenario:=demo_two_movers_60ghz'],
         'imaging_node': ['--params-file', str(REPO_ROOT / 'config' / 'imaging.yaml'), *qos],
         'tracking_node': qos,
     }

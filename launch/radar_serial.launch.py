@@ -55,8 +55,8 @@ def generate_launch_description() -> LaunchDescription:
     driver = Node(package=PACKAGE, executable='driver_node', name='driver_node',
                   namespace=namespace, output='screen',
                   parameters=[{'source': 'serial',
-                               'port': LaunchConfiguration('port'),
-                               'baud': LaunchConfiguration('baud'),
+                               'serial.port': LaunchConfiguration('port'),
+                               'serial.baud': LaunchConfiguration('baud'),
                                'config_file': LaunchConfiguration('radar_config'),
                                'frame_id': frame_id,
                                'encoding': LaunchConfiguration('frame_encoding')}])

@@ -51,7 +51,7 @@ def generate_launch_description() -> LaunchDescription:
     driver = Node(package=PACKAGE, executable='driver_node', name='driver_node',
                   namespace=namespace, output='screen',
                   parameters=[{'source': 'simulator',
-                               'scenario': LaunchConfiguration('scenario'),
+                               'simulator.scenario': LaunchConfiguration('scenario'),
                                'frame_id': frame_id}])
     imaging = Node(package=PACKAGE, executable='imaging_node', name='imaging_node',
                    namespace=namespace, output='screen',

@@ -157,7 +157,7 @@ def start_serial(processes: Processes, colcon_install: Path, folder: Path,
     processes.start('emulator', [str(lib / 'fmcw-radar'), 'emulate', str(scenario),
                                  '--port', 'pty', '--link', str(link), *emulator_args])
     processes.start('driver', [str(lib / 'driver_node'), '--ros-args',
-                               '-p', 'source:=serial', '-p', f'port:={link}',
+                               '-p', 'source:=serial', '-p', f'serial.port:={link}',
                                '-p', f'config_file:={radar}', *driver_args])
     return load_radar_config(radar)
 
@@ -219,7 +219,7 @@ def test_simulator_driver(colcon_install: Path, processes: Processes, probe: Pro
     config = load_radar_config(radar)
     lib = colcon_install / 'lib' / 'fmcw_radar'
     processes.start('driver', [str(lib / 'driver_node'), '--ros-args',
-                               '-p', f'scenario:={scenario}', '-p', 'frame_rate:=25.0',
+                               '-p', f'simulator.scenario:={scenario}', '-p', 'frame_rate:=25.0',
                                '-p', 'frame_id:=front_radar'])
     assert probe.wait(lambda: len(probe.frames) >= 30 and probe.configs, 30), processes.logs()
     frames = list(probe.frames)
@@ -255,6 +255,8 @@ def test_bag_driver_replays_a_recorded_bag(colcon_install: Path, processes: Proc
     assert radar_config_from_yaml(probe.configs[-1]) == config
     steps = np.diff(np.array([f[0] for f in probe.frames]) * 1e-9)
     assert np.all(steps > 0) and np.median(steps) == pytest.approx(0.025, abs=2e-3)
+    # The flat names of earlier releases still work, with a deprecation warning.
+    assert "'bag' is deprecated: use 'bag.path'" in processes.logs()
 
 
 def test_serial_driver_publishes_int16_counts(colcon_install: Path, processes: Processes,
@@ -281,7 +283,8 @@ def test_int16_encoding_drops_only_the_frames_that_are_not_counts(
     write_bag(bag, config, counts)
     lib = colcon_install / 'lib' / 'fmcw_radar'
     processes.start('driver', [str(lib / 'driver_node'), '--ros-args', '-p', 'source:=bag',
-                               '-p', f'bag:={bag}', '-p', 'loop:=false', '-p', 'frame_rate:=20.0',
+                               '-p', f'bag.path:={bag}', '-p', 'bag.loop:=false',
+                               '-p', 'frame_rate:=20.0',
                                '-p', 'encoding:=int16'])
     assert probe.wait(lambda: len(probe.frames) >= 3 and any(
         int(d.get('dropped_total', 0)) == 1 for d in probe.diagnostics), 30), processes.logs()

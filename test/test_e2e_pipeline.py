@@ -133,7 +133,7 @@ def test_emulator_driver_imaging_tracking_as_installed(colcon_install: Path, pro
         assert first_line.startswith('pty /dev/'), first_line
         ros = ['--ros-args', '-r', f'__ns:={namespace}']
         processes.start(f'driver_{name}', [
-            str(lib / 'driver_node'), *ros, '-p', 'source:=serial', '-p', f'port:={link}',
+            str(lib / 'driver_node'), *ros, '-p', 'source:=serial', '-p', f'serial.port:={link}',
             '-p', f'config_file:={radar_file}'])
         if name == 'imaging':
             processes.start('imaging_node', [

@@ -117,7 +117,7 @@ def test_serial_source_reads_loop_url_in_chunks() -> None:
 
     port.read = counting_read
     got: list = []
-    source = SerialFrameSource('loop://', config, lambda frame, header: got.append(frame),
+    source = SerialFrameSource('loop://', config, got.append,
                                read_size=4096, open_port=lambda url, **kwargs: port)
     with source:
         writer.start()
@@ -128,7 +128,7 @@ def test_serial_source_reads_loop_url_in_chunks() -> None:
     for frame, sent in zip(got, frames, strict=True):
         np.testing.assert_array_equal(frame.samples, sent)
     assert max(reads) > 1000                 # chunked reads, not byte by byte
-    assert source.stats().decoder.frames_ok == 4
+    assert source.stats().frames == 4
 
 
 def run_emulator(emulator: DeviceEmulator, **kwargs) -> threading.Thread:
@@ -146,7 +146,7 @@ def test_pty_unplug_replug_is_recovered(tmp_path: Path) -> None:
                               faults=FaultSpec(disconnect_every_s=0.6, disconnect_s=0.3))
     got: list = []
     events: list[str] = []
-    source = SerialFrameSource(str(link), config, lambda frame, header: got.append(frame),
+    source = SerialFrameSource(str(link), config, got.append,
                                on_event=lambda level, message: events.append(message))
     source.backoff = type(source.backoff)(initial_s=0.02, max_s=0.1)
     thread = run_emulator(emulator, duration_s=2.0)   # unplugs at 0.6 s and 1.5 s
@@ -186,7 +186,7 @@ def test_emulator_faults_reach_the_counters(tmp_path: Path) -> None:
     emulator = DeviceEmulator(config, lambda k: pool[k % len(pool)], transport, faults=faults,
                               frame_period_s=0.01)
     got: list = []
-    source = SerialFrameSource(transport.url, config, lambda frame, header: got.append(frame))
+    source = SerialFrameSource(transport.url, config, got.append)
     source.start()
     time.sleep(0.2)
     try:
@@ -195,12 +195,15 @@ def test_emulator_faults_reach_the_counters(tmp_path: Path) -> None:
     finally:
         source.stop()
         transport.close()
-    decoder = source.stats().decoder
+    stats = source.stats()
+    decoder = stats.extras
     assert emulator.stats.frames_corrupted > 10 and emulator.stats.stalls >= 1
-    assert decoder.crc_errors + decoder.header_errors >= 0.5 * emulator.stats.frames_corrupted
-    assert decoder.frames_lost >= emulator.stats.frames_corrupted
-    assert decoder.resyncs > 0 and decoder.bytes_skipped > 0
-    assert len(got) == decoder.frames_ok > 50
+    assert decoder['crc_errors'] + decoder['header_errors'] >= \
+        0.5 * emulator.stats.frames_corrupted
+    assert stats.corrupt >= decoder['crc_errors'] + decoder['header_errors']
+    assert stats.lost >= emulator.stats.frames_corrupted
+    assert decoder['resyncs'] > 0 and decoder['bytes_skipped'] > 0
+    assert len(got) == stats.frames > 50
 
 
 def test_capture_command_writes_a_bag(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
@@ -222,7 +225,7 @@ def test_capture_command_writes_a_bag(tmp_path: Path, capsys: pytest.CaptureFixt
         transport.close()
     assert status == 0
     report = capsys.readouterr().out
-    assert '25 frames written' in report and 'corrupt' in report and 'missing' in report
+    assert '25 frames written' in report and 'corrupt' in report and 'lost' in report
     frames = [frame for _, frame in read_frames(out)]
     assert len(frames) == 25
     assert all(frame.samples.shape == config.frame_shape for frame in frames)

@@ -14,7 +14,13 @@ from pathlib import Path
 import pytest
 from conftest import REPO_ROOT
 
-from fmcw_radar.core.device.settings import DEFAULT_SCENARIO, DriverSettings
+from fmcw_radar.core.config import to_dict
+from fmcw_radar.core.device.settings import (
+    DEFAULT_SCENARIO,
+    DEPRECATED_NAMES,
+    DriverSettings,
+    flatten,
+)
 
 LAUNCH = REPO_ROOT / 'launch'
 REQUIRED = {
@@ -80,8 +86,9 @@ def test_driver_parameters_exist(name: str) -> None:
     parameters = keyword(driver, 'parameters')
     names = {constant(k) for d in ast.walk(parameters) if isinstance(d, ast.Dict)
              for k in d.keys}
-    fields = {f.name for f in dataclasses.fields(DriverSettings)}
+    fields = set(flatten(to_dict(DriverSettings())))
     assert names and names <= fields, names - fields
+    assert not names & set(DEPRECATED_NAMES), 'launch files use the section names'
 
 
 def test_default_scenario_exists() -> None:
@@ -92,7 +99,7 @@ def test_default_scenario_exists() -> None:
     assert Path(REPO_ROOT / 'config' / 'scenarios' / f'{scenario}.yaml').is_file()
     # The launch file and a plain `ros2 run fmcw_radar driver_node` stream the same scene
     # (the one that tracks: test_default_scenario.py).
-    assert scenario == DriverSettings().scenario == DEFAULT_SCENARIO
+    assert scenario == DriverSettings().simulator.scenario == DEFAULT_SCENARIO
 
 
 def test_every_launch_file_is_checked() -> None:

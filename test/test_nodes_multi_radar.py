@@ -57,7 +57,8 @@ def test_two_pipelines_in_two_namespaces_stay_apart(graph, tmp_path: Path) -> No
     for namespace, scene in SCENES.items():
         scenario = write_scenario(tmp_path, namespace, *scene)
         graph.add(DriverNode(namespace=namespace, parameter_overrides=[
-            Parameter('source', value='simulator'), Parameter('scenario', value=str(scenario)),
+            Parameter('source', value='simulator'),
+            Parameter('simulator.scenario', value=str(scenario)),
             Parameter('frame_rate', value=5.0), Parameter('frame_id', value=f'{namespace}_link')]))
         graph.add(ImagingNode(namespace=namespace))
         trackers[namespace] = graph.add(TrackingNode(namespace=namespace, parameter_overrides=[

@@ -162,7 +162,7 @@ def node_command(node: str, parameters: dict[str, Any]) -> list[str]:
 
 def driver_parameters(scenario_path: Path) -> dict[str, Any]:
     """Parameters of driver_node for the simulator source (it streams until stopped)."""
-    return {'source': 'simulator', 'scenario': str(scenario_path)}
+    return {'source': 'simulator', 'simulator.scenario': str(scenario_path)}
 
 
 def run_live(out: Path, scenario_path: Path, duration_s: float, group: ProcessGroup,

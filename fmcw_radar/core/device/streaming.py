@@ -1,0 +1,351 @@
+"""A generic streaming source: a link, a decoder, reconnects with backoff, and stamps.
+
+:class:`StreamingSource` is the :class:`~fmcw_radar.core.device.source.FrameSource` of every live
+front end. It owns one reader thread that
+
+1. opens the link with ``open_link()``, retrying with exponential :class:`Backoff` (the first
+   failure is reported through ``on_event``, later ones only counted);
+2. reads chunks (``link.read(read_size)``) and feeds them to the decoder;
+3. stamps each decoded frame: ``device_ns`` (the device time of its first chirp) is mapped to
+   host time by :class:`~fmcw_radar.core.device.clock.DeviceClock` (minimum offset over a
+   window, the frame's own acquisition time subtracted). After each (re)connect the first
+   ``clock_warmup`` frames are held until the window has that many samples, then stamped
+   together, so stamps never step back while the estimate settles; stamps are also forced
+   strictly increasing across reconnects;
+4. on a read error (``LinkError`` or ``OSError``) closes the link, counts the loss, resets the
+   decoder and the clock (a re-opened device may have restarted) and goes back to 1.
+
+Adding a link (for example a UDP socket for the DCA1000EVM) means writing two small classes:
+
+``Link``
+    ``read(max_bytes) -> chunk``: block at most a short timeout and return what arrived (a
+    ``bytes`` object, a datagram, an SDK frame array, ...), or ``None`` / ``b''`` when nothing
+    did; raise :class:`LinkError` (or ``OSError``) when the link is lost. ``close()`` releases
+    it. Optional ``cancel()`` unblocks a pending read from another thread (``stop()`` calls it).
+    ``open_link()`` (a callable without arguments) returns a new ``Link`` or raises
+    ``LinkError`` / ``OSError`` / ``ValueError`` when the device cannot be opened.
+``FrameDecoder``
+    ``feed(chunk) -> list[DecodedFrame]``: every frame completed by this chunk, in order;
+    ``reset()``: forget partial state (called on every (re)connect); ``counters() ->
+    DecoderCounters``: frames, incomplete, lost, corrupt, plus extras by name. A decoder never
+    raises on bad input: it counts it.
+
+Device time: a source without device timestamps (DCA1000, Infineon SDK) gives
+``device_ns = frame_index * frame_period_ns``, with ``frame_index`` counting lost frames too;
+the clock then estimates the acquisition time of each frame from host arrival times and the
+known frame timing with the same minimum-offset window.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from fmcw_radar.core.config.radar import RadarConfig
+from fmcw_radar.core.device.clock import DeviceClock
+from fmcw_radar.core.device.source import ExtraValue, SourceContext, SourceStats
+from fmcw_radar.core.frame import RadarFrame
+
+#: Longest time a frame is held for the clock warm-up after a (re)connect (s).
+WARMUP_MAX_S = 0.5
+
+
+class LinkError(RuntimeError):
+    """A link could not be opened or was lost (the reader reconnects)."""
+
+
+class Link(Protocol):
+    def read(self, max_bytes: int) -> Any:
+        """A chunk, or None / ``b''`` when nothing arrived within the link's timeout."""
+
+    def close(self) -> None:
+        """Release the device."""
+
+
+@dataclass(frozen=True)
+class DecodedFrame:
+    """One frame out of a decoder.
+
+    Attributes
+    ----------
+    samples : ndarray, shape (chirps, channels, samples)
+    sequence : int
+        Frame counter (gaps are lost frames).
+    device_ns : int
+        Device time of the first chirp (ns), increasing within a connection.
+    """
+
+    samples: np.ndarray
+    sequence: int
+    device_ns: int
+
+
+@dataclass(frozen=True)
+class DecoderCounters:
+    """Cumulative decoder counters (since the source was built, across resets)."""
+
+    frames: int = 0
+    incomplete: int = 0
+    lost: int = 0
+    corrupt: int = 0
+    extras: Mapping[str, ExtraValue] = field(default_factory=dict)
+
+
+class FrameDecoder(Protocol):
+    def feed(self, chunk: Any) -> list[DecodedFrame]:
+        """Frames completed by ``chunk``."""
+
+    def reset(self) -> None:
+        """Forget partial state (new connection)."""
+
+    def counters(self) -> DecoderCounters:
+        """Counters now."""
+
+
+@dataclass(frozen=True)
+class Backoff:
+    """Exponential reconnect backoff: ``initial_s * factor ** attempt``, at most ``max_s``."""
+
+    initial_s: float = 0.1
+    max_s: float = 5.0
+    factor: float = 2.0
+
+    def delay_s(self, attempt: int) -> float:
+        return min(self.max_s, self.initial_s * self.factor ** min(attempt, 64))
+
+
+def _chunk_bytes(chunk: Any) -> int:
+    if isinstance(chunk, bytes | bytearray | memoryview):
+        return len(chunk)
+    return int(getattr(chunk, 'nbytes', 0))
+
+
+def _empty(chunk: Any) -> bool:
+    return chunk is None or (isinstance(chunk, bytes | bytearray | memoryview) and not chunk)
+
+
+class StreamingSource:
+    """Read, decode and time-stamp frames from a link on a background thread.
+
+    Parameters
+    ----------
+    kind : str
+        Source name (``serial``, ...).
+    hardware_id : str
+        Device identity for messages and diagnostics.
+    config : RadarConfig
+        The frames' configuration (its frame timing sets the clock's acquisition time).
+    open_link : callable
+        ``open_link() -> Link`` (see the module notes).
+    decoder : FrameDecoder
+    context : SourceContext
+        ``on_frame``, ``on_event`` and the host clock.
+    read_size : int
+        Passed to ``link.read``.
+    backoff : Backoff
+        Reconnect delays.
+    clock_window, clock_warmup : int
+        Offset window length and frames held after a (re)connect.
+    """
+
+    def __init__(self, kind: str, hardware_id: str, config: RadarConfig,
+                 open_link: Callable[[], Link], decoder: FrameDecoder, context: SourceContext,
+                 *, read_size: int = 1 << 16, backoff: Backoff = Backoff(),
+                 clock_window: int = 64, clock_warmup: int = 4) -> None:
+        self.kind = kind
+        self.hardware_id = hardware_id
+        self.config = config
+        self.open_link = open_link
+        self.decoder = decoder
+        self.context = context
+        self.read_size = read_size
+        self.backoff = backoff
+        acquisition_s = config.chirps_per_frame * config.chirp_loop_s
+        self.clock = DeviceClock(clock_window, round(acquisition_s * 1e9))
+        self.clock_warmup = max(1, min(clock_warmup, clock_window))
+        self._pending: list[tuple[DecodedFrame, int]] = []
+        self._ready: list[tuple[DecodedFrame, int]] = []
+        self._last_device_ns: int | None = None
+        self._last_stamp_ns: int | None = None
+        self._pending_since = 0.0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._lock = threading.Lock()
+        self._link: Any = None
+        self._connected = False
+        self._ever_connected = False
+        self.frames = 0
+        self.reconnects = 0
+        self.open_failures = 0
+        self.read_errors = 0
+        self.callback_errors = 0
+        self.bytes_read = 0
+        self._last_data = time.monotonic()
+
+    # ---- life cycle ------------------------------------------------------------------------
+    def start(self) -> None:
+        """Start the reader thread (returns at once; the link is opened on the thread)."""
+        if self._thread is not None:
+            raise RuntimeError('source already started')
+        self._thread = threading.Thread(target=self._run, name=f'{self.kind}:{self.hardware_id}',
+                                        daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout_s: float = 2.0) -> None:
+        """Stop the thread and close the link."""
+        self._stop.set()
+        with self._lock:
+            link = self._link
+        cancel = getattr(link, 'cancel', None)
+        if callable(cancel):
+            try:
+                cancel()
+            except Exception:  # best effort: the read times out anyway
+                pass
+        if self._thread is not None:
+            self._thread.join(timeout_s)
+
+    def __enter__(self) -> StreamingSource:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def stats(self) -> SourceStats:
+        """Counters and link state now (safe to call from any thread)."""
+        with self._lock:
+            counts = self.decoder.counters()
+            since = time.monotonic() - self._last_data if self._ever_connected else None
+            return SourceStats(
+                frames=self.frames, incomplete=counts.incomplete, lost=counts.lost,
+                corrupt=counts.corrupt, connected=self._connected, reconnects=self.reconnects,
+                open_failures=self.open_failures, read_errors=self.read_errors,
+                callback_errors=self.callback_errors, bytes_read=self.bytes_read,
+                seconds_since_data=since, clock_offset_ns=self.clock.offset_ns,
+                extras=dict(counts.extras))
+
+    # ---- reader thread ---------------------------------------------------------------------
+    def event(self, level: str, message: str) -> None:
+        """Report through ``on_event`` (a failing callback is logged, never raised)."""
+        try:
+            self.context.on_event(level, message)
+        except Exception:  # a logging failure must not stop the reads
+            pass
+
+    def _open(self) -> Link | None:
+        attempt = 0
+        while not self._stop.is_set():
+            try:
+                return self.open_link()
+            except (LinkError, OSError, ValueError) as error:
+                self.open_failures += 1
+                if attempt == 0:
+                    self.event('warn', f'cannot open {self.hardware_id}: {error}; retrying '
+                                       f'with backoff up to {self.backoff.max_s:g} s')
+                self._stop.wait(self.backoff.delay_s(attempt))
+                attempt += 1
+        return None
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            link = self._open()
+            if link is None:
+                break
+            with self._lock:
+                self._link = link
+                self._connected = True
+                # A new connection may be a restarted device: new counter, new clock.
+                self.decoder.reset()
+                self.clock.reset()
+                self._last_device_ns = None
+                if self._ever_connected:
+                    self.reconnects += 1
+                self._ever_connected = True
+                self._last_data = time.monotonic()
+            self.event('info', f'connected to {self.hardware_id}' + (
+                f' (reconnect {self.reconnects})' if self.reconnects else ''))
+            try:
+                self._read_loop(link)
+            except (LinkError, OSError) as error:
+                if not self._stop.is_set():
+                    self.read_errors += 1
+                    self.event('warn', f'lost {self.hardware_id}: {error}; reconnecting')
+            finally:
+                with self._lock:
+                    self._link = None
+                    self._connected = False
+                    self._release()     # frames held for the warm-up, with what is known
+                self._deliver()
+                try:
+                    link.close()
+                except (LinkError, OSError):
+                    pass
+
+    def _read_loop(self, link: Link) -> None:
+        while not self._stop.is_set():
+            chunk = link.read(self.read_size)
+            if _empty(chunk):
+                self._deliver()
+                continue
+            received_ns = self.context.clock_ns()
+            with self._lock:
+                self.bytes_read += _chunk_bytes(chunk)
+                self._last_data = time.monotonic()
+                for item in self.decoder.feed(chunk):
+                    if self._last_device_ns is not None and item.device_ns < self._last_device_ns:
+                        self._release()    # device restart: stamp what the old clock held
+                    self.clock.observe(item.device_ns, received_ns)
+                    self._last_device_ns = item.device_ns
+                    if not self._pending:
+                        self._pending_since = time.monotonic()
+                    self._pending.append((item, item.device_ns))
+            self._deliver()
+
+    def _release(self) -> None:
+        """Stamp the held frames with the current offset (under the lock)."""
+        if self._pending and self.clock.offset_ns is not None:
+            for item, device_ns in self._pending:
+                stamp = self.clock.to_host(device_ns)
+                if self._last_stamp_ns is not None and stamp <= self._last_stamp_ns:
+                    stamp = self._last_stamp_ns + 1    # strictly increasing, always
+                self._last_stamp_ns = stamp
+                self._ready.append((item, stamp))
+        self._pending.clear()
+
+    def _deliver(self) -> None:
+        """Hand out held frames once the offset window holds ``clock_warmup`` frames."""
+        with self._lock:
+            if self._pending and (self.clock.observed >= self.clock_warmup or
+                                  time.monotonic() - self._pending_since > WARMUP_MAX_S):
+                self._release()
+            ready, self._ready = self._ready, []
+        for item, stamp_ns in ready:
+            frame = RadarFrame(samples=item.samples, stamp_ns=stamp_ns, sequence=item.sequence)
+            self.frames += 1
+            try:
+                self.context.on_frame(frame)
+            except Exception as error:  # a consumer bug must not stop the reads
+                self.callback_errors += 1
+                self.event('error', f'frame callback failed: {error!r}')
+
+
+__all__ = [
+    'WARMUP_MAX_S',
+    'Backoff',
+    'DecodedFrame',
+    'DecoderCounters',
+    'FrameDecoder',
+    'Link',
+    'LinkError',
+    'StreamingSource',
+]

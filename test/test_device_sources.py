@@ -1,0 +1,266 @@
+"""The frame-source interface without ROS: driver settings sections (and their deprecated flat
+names), the source table, the paced sources' end reporting and the generic streaming source."""
+
+from __future__ import annotations
+
+import importlib.util
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_emulator_capture import write_tiny_radar
+
+from fmcw_radar.cli.main import main as cli_main
+from fmcw_radar.core.config import ConfigError, build, load_radar_config
+from fmcw_radar.core.device import (
+    SOURCES,
+    Backoff,
+    DecodedFrame,
+    DecoderCounters,
+    FrameSource,
+    LinkError,
+    SourceContext,
+    StreamingSource,
+    open_source,
+    register_source,
+)
+from fmcw_radar.core.device.settings import (
+    DriverSettings,
+    build_driver_settings,
+    migrate_deprecated,
+)
+
+
+# ---- settings ---------------------------------------------------------------------------------
+def test_sections_build_from_nested_and_dotted_names() -> None:
+    settings = build(DriverSettings, {'source': 'serial', 'serial': {'port': 'loop://',
+                                                                     'baud': 115200}})
+    assert settings.serial.port == 'loop://' and settings.serial.baud == 115200
+    assert settings.dca1000.data_port == 4098 and settings.dca1000.board == 'iwr6843isk'
+    assert settings.sample_encoding == 'float32'
+    assert build(DriverSettings, {'source': 'dca1000', 'dca1000': {'cli_config': 'x.cfg'}}
+                 ).sample_encoding == 'int16'
+    with pytest.raises(ConfigError, match=r'serial\.baud = 12'):
+        build(DriverSettings, {'serial': {'baud': 12}})
+    with pytest.raises(ConfigError, match=r'serial\.prot.*allowed keys: baud, port'):
+        build(DriverSettings, {'serial': {'prot': 'x'}})
+
+
+def test_dca1000_section_validates_itself() -> None:
+    def dca(**values):
+        return build(DriverSettings, {'source': 'dca1000',
+                                      'dca1000': {'cli_config': 'a.cfg', **values}})
+
+    assert dca(iq_order='qi', board='iwr6843aop').dca1000.iq_order == 'qi'
+    with pytest.raises(ConfigError, match=r'dca1000\.host_ip = .192\.168\.33.: .*IPv4'):
+        dca(host_ip='192.168.33')
+    with pytest.raises(ConfigError, match=r'dca1000\.data_port.*config_port'):
+        dca(data_port=4096)
+    with pytest.raises(ConfigError, match=r'dca1000\.board.*iwr1843boost'):
+        dca(board='iwr9999')
+    with pytest.raises(ConfigError, match=r'dca1000\.iq_order'):
+        dca(iq_order='swap')
+    with pytest.raises(ConfigError, match=r'dca1000\.cli_config.*source is dca1000'):
+        build(DriverSettings, {'source': 'dca1000'})
+
+
+def test_deprecated_flat_names_move_to_their_sections_with_a_warning() -> None:
+    settings, warnings = build_driver_settings({'source': 'bag', 'bag': '/data/run1',
+                                                'loop': False, 'port': '/dev/ttyACM0'})
+    assert settings.bag.path == '/data/run1' and settings.bag.loop is False
+    assert settings.serial.port == '/dev/ttyACM0'
+    assert len(warnings) == 3 and all('deprecated' in w for w in warnings)
+    assert any("'bag' is deprecated: use 'bag.path'" in w for w in warnings)
+    # New names alone: no warning; the section form of bag is not mistaken for the flat one.
+    settings, warnings = build_driver_settings({'source': 'bag', 'bag': {'path': '/b'}})
+    assert settings.bag.path == '/b' and warnings == []
+    # Both names with different values: refused, naming both.
+    with pytest.raises(ConfigError, match=r'port.*serial\.port'):
+        migrate_deprecated({'port': '/dev/a', 'serial.port': '/dev/b'})
+    # The same value, or the new name at its default (an undeclared ROS parameter): accepted.
+    assert migrate_deprecated({'port': '/dev/a', 'serial.port': '/dev/a'})[0]['serial.port'] \
+        == '/dev/a'
+    assert migrate_deprecated({'scenario': 's', 'simulator.scenario':
+                               'demo_two_movers_60ghz'})[0]['simulator.scenario'] == 's'
+
+
+# ---- source table -----------------------------------------------------------------------------
+def test_unknown_and_unavailable_sources_are_clear_errors() -> None:
+    assert {'simulator', 'serial', 'bag', 'dca1000', 'ifx'} <= set(SOURCES)
+    settings = build(DriverSettings, {'source': 'serial'})
+    register_source('serial', 'fmcw_radar.core.device.not_a_module:open_it')
+    try:
+        with pytest.raises(ConfigError, match='not implemented yet'):
+            open_source(settings, lambda frame: None)
+    finally:
+        register_source('serial', 'fmcw_radar.core.device.serial_source:open_serial')
+
+
+@pytest.mark.skipif(importlib.util.find_spec('fmcw_radar.core.device.dca1000_source')
+                    is not None, reason='the dca1000 source is installed')
+def test_capture_dca1000_without_its_module_exits_with_a_message(
+        tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    status = cli_main(['capture', '--source', 'dca1000', '--cfg', str(tmp_path / 'x.cfg'),
+                       '--out', str(tmp_path / 'bag')])
+    assert status == 2
+    assert 'dca1000' in capsys.readouterr().err
+
+
+def collect(source_settings: dict, seconds: float) -> tuple[FrameSource, list]:
+    frames: list = []
+    events: list = []
+    source = open_source(build(DriverSettings, source_settings), frames.append,
+                         on_event=lambda level, message: events.append((level, message)))
+    source.start()
+    deadline = time.monotonic() + seconds
+    while source.running and time.monotonic() < deadline:
+        time.sleep(0.01)
+    source.stop()
+    source.events = events  # type: ignore[attr-defined]
+    return source, frames
+
+
+def test_simulator_and_bag_sources_share_the_interface(tmp_path: Path) -> None:
+    from fmcw_radar.core.frame import RadarFrame
+    from fmcw_radar.core.io import BagWriter
+
+    radar = write_tiny_radar(tmp_path)
+    config = load_radar_config(radar)
+    bag = tmp_path / 'three'
+    with BagWriter(bag) as writer:
+        writer.write_config(config, 1)
+        for index in range(3):
+            writer.write_frame(RadarFrame(np.full(config.frame_shape, index, np.complex64),
+                                          stamp_ns=10 + index, sequence=index))
+    source, frames = collect({'source': 'bag', 'bag': {'path': str(bag), 'loop': False},
+                              'frame_rate': 100.0}, 5.0)
+    assert isinstance(source, FrameSource) and source.kind == 'bag'
+    assert source.config == config and str(bag) in source.hardware_id
+    stats = source.stats()
+    assert len(frames) == stats.frames == 3 and not source.running
+    assert stats.finished == 'end of the bag' and not stats.failed
+    assert [f.samples[0, 0, 0].real for f in frames] == [0, 1, 2]
+    assert np.all(np.diff([f.stamp_ns for f in frames]) > 0)
+    assert ('info', 'bag source ended: end of the bag') in source.events
+    with pytest.raises(ConfigError, match=r'bag\.path'):
+        open_source(build(DriverSettings, {'source': 'bag', 'bag': {'path': str(tmp_path)}}),
+                    frames.append)
+
+
+def test_a_failing_simulator_is_a_failure_not_the_end_of_a_bag() -> None:
+    from fmcw_radar.core.device.paced import PacedFrameSource
+
+    calls = iter(range(3))
+
+    def generate() -> np.ndarray:
+        if next(calls) == 2:
+            raise RuntimeError('model diverged')
+        return np.zeros((1, 1, 8), np.float32)
+
+    got: list = []
+    source = PacedFrameSource(generate, 0.01, got.append, kind='simulator')
+    source.start()
+    source._thread.join(2)
+    stats = source.stats()
+    assert len(got) == 2 and stats.failed and 'model diverged' in stats.finished
+    assert 'bag' not in stats.finished
+
+
+# ---- streaming source -------------------------------------------------------------------------
+class ScriptedLink:
+    """Returns scripted chunks, then raises LinkError ('unplugged') when the script ends."""
+
+    def __init__(self, chunks: list) -> None:
+        self.chunks = list(chunks)
+        self.closed = False
+
+    def read(self, max_bytes: int):
+        time.sleep(0.002)
+        if not self.chunks:
+            raise LinkError('unplugged')
+        return self.chunks.pop(0)
+
+    def close(self) -> None:
+        self.closed = True
+
+
+class IndexDecoder:
+    """Each chunk is a list of frame indices; device time = index * 10 ms; gaps are lost."""
+
+    def __init__(self) -> None:
+        self.frames = self.lost = self.resets = 0
+        self.last: int | None = None
+
+    def feed(self, chunk: list) -> list[DecodedFrame]:
+        out = []
+        for index in chunk:
+            if self.last is not None and index > self.last + 1:
+                self.lost += index - self.last - 1
+            self.last = index
+            self.frames += 1
+            out.append(DecodedFrame(np.full((1, 1, 8), index, np.float32), index,
+                                    index * 10_000_000))
+        return out
+
+    def reset(self) -> None:
+        self.last = None
+        self.resets += 1
+
+    def counters(self) -> DecoderCounters:
+        return DecoderCounters(frames=self.frames, lost=self.lost,
+                               extras={'resets': self.resets})
+
+
+def test_streaming_source_reconnects_counts_and_stamps_strictly_increasing() -> None:
+    config = load_radar_config('iwr6843_60ghz')
+    scripts = [[[0], [1], [2, 3]], [[5], [6]]]    # a loss (frame 4) after the first unplug
+    opened: list[ScriptedLink] = []
+    failures = iter([True, False, True, True, False])
+
+    def open_link() -> ScriptedLink:
+        if next(failures, False):
+            raise OSError('no such device')
+        if not scripts:
+            raise LinkError('gone for good')
+        opened.append(ScriptedLink(scripts.pop(0)))
+        return opened[-1]
+
+    got: list = []
+    events: list = []
+    clock = iter(range(10**9, 10**12, 3_000_000))
+    context = SourceContext(got.append, lambda level, message: events.append(message),
+                            lambda: next(clock))
+    source = StreamingSource('scripted', 'test0', config, open_link, IndexDecoder(), context,
+                             backoff=Backoff(0.001, 0.004), clock_window=8, clock_warmup=2)
+    source.start()
+    deadline = time.monotonic() + 5
+    while len(got) < 6 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    source.stop()
+    stats = source.stats()
+    assert [f.sequence for f in got] == [0, 1, 2, 3, 5, 6]
+    assert np.all(np.diff([f.stamp_ns for f in got]) > 0)
+    assert stats.frames == 6 and stats.lost == 0     # the gap spans a reconnect: a new stream
+    assert stats.reconnects == 1 and stats.open_failures >= 3 and stats.read_errors >= 1
+    assert stats.extras['resets'] >= 2 and all(link.closed for link in opened)
+    assert any('cannot open test0' in message for message in events)
+    assert any('lost test0: unplugged' in message for message in events)
+
+
+def test_streaming_source_survives_a_failing_consumer() -> None:
+    config = load_radar_config('iwr6843_60ghz')
+    link = ScriptedLink([[0], [1], [2]] + [None] * 2000)
+
+    def consumer(frame) -> None:
+        if frame.sequence == 1:
+            raise ValueError('consumer bug')
+
+    done = threading.Event()
+    context = SourceContext(lambda frame: (consumer(frame), frame.sequence == 2 and done.set()))
+    source = StreamingSource('scripted', 't', config, lambda: link, IndexDecoder(), context,
+                             clock_warmup=1)
+    with source:
+        assert done.wait(3)
+    assert source.stats().callback_errors == 1 and source.stats().frames == 3
