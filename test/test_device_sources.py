@@ -27,6 +27,7 @@ from fmcw_radar.core.device import (
     register_source,
 )
 from fmcw_radar.core.device.settings import (
+    DEFAULT_SCENARIO,
     DriverSettings,
     build_driver_settings,
     migrate_deprecated,
@@ -83,7 +84,7 @@ def test_deprecated_flat_names_move_to_their_sections_with_a_warning() -> None:
     assert migrate_deprecated({'port': '/dev/a', 'serial.port': '/dev/a'})[0]['serial.port'] \
         == '/dev/a'
     assert migrate_deprecated({'scenario': 's', 'simulator.scenario':
-                               'demo_two_movers_60ghz'})[0]['simulator.scenario'] == 's'
+                               DEFAULT_SCENARIO})[0]['simulator.scenario'] == 's'
 
 
 # ---- source table -----------------------------------------------------------------------------
