@@ -108,13 +108,14 @@ class Probe:
     def _on_frame(self, message: Image) -> None:
         stamp = message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
         self.frames.append((stamp, time.monotonic(), message.height, message.width,
-                            message.encoding, len(message.data)))
+                            message.encoding, len(message.data), bytes(message.data[:8])))
         self.frame_id = message.header.frame_id
 
     def _on_diagnostics(self, message: DiagnosticArray) -> None:
         for status in message.status:
             if 'driver' in status.name:
-                self.diagnostics.append({kv.key: kv.value for kv in status.values})
+                self.diagnostics.append({'message': status.message,
+                                         **{kv.key: kv.value for kv in status.values}})
 
     def wait(self, condition, timeout_s: float) -> bool:
         deadline = time.monotonic() + timeout_s
@@ -277,20 +278,25 @@ def test_int16_encoding_drops_only_the_frames_that_are_not_counts(
     config = load_radar_config(radar)
     rng = np.random.default_rng(9)
     counts = [np.round(100 * rng.standard_normal(config.frame_shape)) + 1j * index
-              for index in range(4)]
-    counts[2] = counts[2] + 0.5  # not whole counts: dropped, its neighbours published
+              for index in range(10)]
+    counts[6] = counts[6] + 0.5  # not whole counts: dropped, its neighbours published
     bag = tmp_path / 'mixed'
     write_bag(bag, config, counts)
     lib = colcon_install / 'lib' / 'fmcw_radar'
     processes.start('driver', [str(lib / 'driver_node'), '--ros-args', '-p', 'source:=bag',
-                               '-p', f'bag.path:={bag}', '-p', 'bag.loop:=false',
-                               '-p', 'frame_rate:=20.0',
+                               '-p', f'bag.path:={bag}', '-p', 'frame_rate:=20.0',
                                '-p', 'encoding:=int16'])
-    assert probe.wait(lambda: len(probe.frames) >= 3 and any(
-        int(d.get('dropped_total', 0)) == 1 for d in probe.diagnostics), 30), processes.logs()
-    time.sleep(0.5)
-    assert len(probe.frames) == 3
+    # The bag loops (frames sent before discovery matched the probe are not lost for the
+    # test): at least two passes over the bad frame.
+    assert probe.wait(lambda: len(probe.frames) >= 20 and any(
+        int(d.get('dropped_total', 0)) >= 2 for d in probe.diagnostics), 30), processes.logs()
     assert {f[4] for f in probe.frames} == {'16SC2'}
+    # Which frames arrived: the imaginary part of the first sample is the frame index. Every
+    # frame but the one that is not counts, in order, pass after pass.
+    received = [int(np.frombuffer(f[6], '<i2')[1]) for f in probe.frames]
+    steps = set(zip(received[:-1], received[1:], strict=True))
+    assert 6 not in received and (5, 7) in steps, received
+    assert all((b - a) % 10 == (2 if a == 5 else 1) for a, b in steps), received
     assert 'not published' in processes.logs() and 'int16' in processes.logs()
 
 
