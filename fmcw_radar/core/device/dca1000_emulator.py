@@ -141,6 +141,9 @@ class Dca1000EmulatorStats:
     cli_lines: list[str] = field(default_factory=list)
     frames_with_drops: set[int] = field(default_factory=set)
     frames_stalled: set[int] = field(default_factory=set)
+    #: ``time.monotonic()`` of the first and the last data packet sent.
+    first_send_s: float = 0.0
+    last_send_s: float = 0.0
 
 
 class _CliPty(PtyTransport):
@@ -531,8 +534,12 @@ class Dca1000Emulator:
             sock.sendto(packet, destination)
         except OSError:
             return                    # nobody listening yet (ECONNREFUSED on loopback)
-        self.stats.packets_sent += 1
-        self.stats.bytes_sent += len(packet)
+        stats = self.stats
+        if not stats.packets_sent:
+            stats.first_send_s = time.monotonic()
+        stats.packets_sent += 1
+        stats.bytes_sent += len(packet)
+        stats.last_send_s = time.monotonic()
 
 
 

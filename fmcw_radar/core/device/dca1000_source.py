@@ -83,14 +83,15 @@ def _noop_event(level: str, message: str) -> None:
 
 
 def request_receive_buffer(sock: socket.socket, requested: int) -> int:
-    """Ask for ``requested`` bytes of receive buffer; return what the kernel reports.
+    """Ask for ``requested`` bytes of receive buffer (0: keep the OS default); return what the
+    kernel reports.
 
     ``SO_RCVBUFFORCE`` is tried first (it passes ``net.core.rmem_max`` with CAP_NET_ADMIN),
     then ``SO_RCVBUF``. Linux reports twice the usable size it set (bookkeeping included), so
     the figure returned is halved on Linux: the payload bytes the socket holds.
     """
     force = getattr(socket, 'SO_RCVBUFFORCE', None)
-    done = False
+    done = requested <= 0                    # 0: keep the OS default
     if force is not None:
         try:
             sock.setsockopt(socket.SOL_SOCKET, force, requested)
@@ -145,7 +146,7 @@ class Dca1000FrameSource:
     board : str, optional
         Antenna layout preset applied to the configuration (None: the .cfg-derived layout).
     receive_buffer_bytes : int
-        SO_RCVBUF asked for.
+        SO_RCVBUF asked for (0: the OS default, typically 208 KiB on Linux).
     clock_window : int
         Frames in the stamp estimator's window.
     ring_frames : int
@@ -305,7 +306,7 @@ class Dca1000FrameSource:
         counters = self.counters
         counters.receive_buffer_requested = self.receive_buffer_bytes
         counters.receive_buffer_granted = request_receive_buffer(sock, self.receive_buffer_bytes)
-        if counters.receive_buffer_granted < self.receive_buffer_bytes:
+        if 0 < counters.receive_buffer_granted < self.receive_buffer_bytes:
             self._event('warn', f'receive buffer: asked for {self.receive_buffer_bytes} bytes, '
                         f'the OS granted {counters.receive_buffer_granted}; a stalled reader '
                         f'loses packets sooner. Raise the limit: sudo sysctl -w '

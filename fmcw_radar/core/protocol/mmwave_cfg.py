@@ -29,11 +29,13 @@ line). docs/recordings.md describes the fields used.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
 
 from fmcw_radar.core.config import ConfigError, RadarConfig, build, load_radar_config
+from fmcw_radar.core.config.loader import preset_directories
 
 #: Largest .cfg read (bytes): a bound on untrusted files.
 MAX_CFG_BYTES = 1 << 20
@@ -146,14 +148,29 @@ def parse_mmwave_cfg(text: str, source: str = '<cfg>') -> MmwaveCfg:
                      commands=tuple(commands))
 
 
+def resolve_cfg_path(name_or_path: str) -> Path:
+    """A ``.cfg`` path as given, or a shipped one by name (``config/mmwave/NAME.cfg``, e.g.
+    ``iwr6843isk_dca1000``); the path as given when neither exists (the read then says so)."""
+    path = Path(name_or_path)
+    if path.is_file() or path.parent != Path('.'):
+        return path
+    stem = path.name if path.suffix == '.cfg' else f'{path.name}.cfg'
+    for folder in preset_directories():
+        candidate = folder / 'mmwave' / stem
+        if candidate.is_file():
+            return candidate
+    return path
+
+
 def read_mmwave_cfg(path: str, source: str | None = None) -> MmwaveCfg:
-    """Read and parse a ``.cfg`` file (at most MAX_CFG_BYTES, UTF-8).
+    """Read and parse a ``.cfg`` file (at most MAX_CFG_BYTES, UTF-8), or a shipped one by name.
 
     Raises
     ------
     ConfigError
         Unreadable, oversized, not UTF-8, or invalid (see :func:`parse_mmwave_cfg`).
     """
+    path = str(resolve_cfg_path(path))
     source = source or str(path)
     try:
         with open(path, 'rb') as stream:
@@ -324,5 +341,5 @@ def config_from_mmwave_cfg(cfg: MmwaveCfg | str, source: str = '<cfg>',
 
 
 __all__ = ['IQ_ORDERS', 'MAX_CFG_BYTES', 'SESSION_COMMANDS', 'IqOrder', 'MmwaveCfg',
-           'config_from_mmwave_cfg', 'parse_mmwave_cfg', 'read_mmwave_cfg', 'resolve_iq_order',
-           'sample_swap']
+           'config_from_mmwave_cfg', 'parse_mmwave_cfg', 'read_mmwave_cfg', 'resolve_cfg_path',
+           'resolve_iq_order', 'sample_swap']
