@@ -14,9 +14,7 @@
 from __future__ import annotations
 
 import os
-import signal
 import struct
-import subprocess
 import sys
 import tempfile
 import time
@@ -25,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.common import BenchContext, Section, markdown_table, median_seconds
+from fmcw_radar.cli.supervisor import ManagedProcess, ProcessGroup
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 NAMESPACE = '/soak'
@@ -112,8 +111,7 @@ def _rss_mb(pid: int) -> float:
     return float('nan')
 
 
-def _start_nodes(env: dict[str, str], logs: Path, reliability: str
-                 ) -> dict[str, subprocess.Popen]:
+def _start_nodes(group: ProcessGroup, reliability: str) -> dict[str, ManagedProcess]:
     ros = ['--ros-args', '-r', f'__ns:={NAMESPACE}', '--log-level', 'warn']
     qos = ['-p', f'qos.subscriber.reliability:={reliability}'] if reliability else []
     arguments = {
@@ -125,25 +123,11 @@ def _start_nodes(env: dict[str, str], logs: Path, reliability: str
     processes = {}
     # The consumers first, so that they hold the configuration when the first frame comes.
     for name in ('imaging_node', 'tracking_node', 'driver_node'):
-        log = (logs / f'{name}.log').open('w')
-        processes[name] = subprocess.Popen(
-            [sys.executable, '-m', f'fmcw_radar.nodes.{name}', *ros, *arguments[name]],
-            env=env, stdout=log, stderr=subprocess.STDOUT, cwd=str(REPO_ROOT))
+        processes[name] = group.start(
+            name, [sys.executable, '-m', f'fmcw_radar.nodes.{name}', *ros, *arguments[name]])
         if name != 'driver_node':
             time.sleep(1.0)
     return processes
-
-
-def _stop(processes: dict[str, subprocess.Popen], names: tuple[str, ...]) -> None:
-    for name in names:
-        if processes[name].poll() is None:
-            processes[name].send_signal(signal.SIGINT)
-    for name in names:
-        try:
-            processes[name].wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            processes[name].kill()
-            processes[name].wait()
 
 
 class _Monitor:
@@ -212,7 +196,8 @@ def soak_section(context: BenchContext, reliability: str = '', duration: float |
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env['ROS_AUTOMATIC_DISCOVERY_RANGE']
     logs = Path(tempfile.mkdtemp(prefix='fmcw_soak_'))  # node logs, for a failed run
     monitor = _Monitor()
-    processes = _start_nodes(env, logs, reliability)
+    group = ProcessGroup(logs, env, cwd=REPO_ROOT)
+    processes = _start_nodes(group, reliability)
     samples: dict[str, list[tuple[float, float]]] = {name: [] for name in NODES}
     start = time.monotonic()
     at_warmup: dict[str, int] = {}
@@ -220,14 +205,14 @@ def soak_section(context: BenchContext, reliability: str = '', duration: float |
         while (elapsed := time.monotonic() - start) < duration:
             monitor.spin_for(1.0)
             for name, process in processes.items():
-                samples[name].append((elapsed, _rss_mb(process.pid)))
+                samples[name].append((elapsed, _rss_mb(process.process.pid)))
             if not at_warmup and elapsed >= warmup:
                 at_warmup = monitor.snapshot()
         # Stop the source, let the consumers finish and report their final counters.
-        _stop(processes, ('driver_node',))
+        group.stop(processes['driver_node'])
         monitor.spin_for(3.0)
     finally:
-        _stop(processes, NODES)
+        group.stop_all()
         final = monitor.snapshot()
         latency = {node: (monitor.status.get(node, {}).get('latency_median_ms', 'nan'),
                           monitor.status.get(node, {}).get('latency_max_ms', 'nan'))

@@ -61,3 +61,22 @@ def test_demo_live_pipeline(tmp_path: Path) -> None:
     assert 'live imaging_node' in summary and 'latency median' in summary
     with BagReader(tmp_path / 'recorded') as reader:
         assert {'/radar/frames', '/radar/config', '/radar/points'} <= set(reader.topics)
+
+
+def test_installed_demo_finds_its_scene_in_the_share_folder(colcon_install: Path,
+                                                            installed_env: dict[str, str],
+                                                            tmp_path: Path) -> None:
+    """The colcon-installed command, run away from the source tree, finds the default scene
+    in ``share/fmcw_radar/config/scenarios`` (installed code never looks for a repository)."""
+    import subprocess
+
+    shipped = colcon_install / 'share' / 'fmcw_radar' / 'config' / 'scenarios' / \
+        f'{demo.SCENARIO}.yaml'
+    assert shipped.is_file()
+    result = subprocess.run(
+        [str(colcon_install / 'lib' / 'fmcw_radar' / 'fmcw-radar'), 'demo', '--out',
+         str(tmp_path), '--duration', '1', '--offline'], env=installed_env, cwd='/',
+        capture_output=True, text=True, timeout=300, check=False)
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / 'scenario.yaml').read_text() == shipped.read_text()
+    assert f'scenario {demo.SCENARIO}' in (tmp_path / 'summary.txt').read_text()

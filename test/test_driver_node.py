@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
 import threading
 import time
 from collections.abc import Iterator
@@ -22,6 +19,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E
 from sensor_msgs.msg import Image  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
+from fmcw_radar.cli.supervisor import ProcessGroup  # noqa: E402
 from fmcw_radar.core.config import load_radar_config, radar_config_from_yaml  # noqa: E402
 
 SCENARIO = """\
@@ -36,44 +34,11 @@ targets:
 """
 
 
-class Processes:
-    """Subprocesses of one test, always terminated (then killed) at teardown."""
-
-    def __init__(self, env: dict[str, str], folder: Path) -> None:
-        self.env = env
-        self.folder = folder
-        self.running: list[tuple[subprocess.Popen, Path]] = []
-
-    def start(self, name: str, command: list[str]) -> subprocess.Popen:
-        log = self.folder / f'{name}.log'
-        process = subprocess.Popen(command, env=self.env, stdout=log.open('w'),
-                                   stderr=subprocess.STDOUT, start_new_session=True)
-        self.running.append((process, log))
-        return process
-
-    def logs(self) -> str:
-        return '\n'.join(f'--- {log.name}\n{log.read_text()[-3000:]}' for _, log in self.running)
-
-    def stop_all(self) -> None:
-        for process, _ in self.running:
-            if process.poll() is None:
-                os.killpg(process.pid, signal.SIGINT)
-        for process, _ in self.running:
-            try:
-                process.wait(5)
-            except subprocess.TimeoutExpired:
-                os.killpg(process.pid, signal.SIGKILL)
-                process.wait(5)
-
-
 @pytest.fixture()
-def processes(installed_env: dict[str, str], tmp_path: Path) -> Iterator[Processes]:
+def processes(installed_env: dict[str, str], tmp_path: Path) -> Iterator[ProcessGroup]:
     env = dict(installed_env, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    group = Processes(env, tmp_path)
-    try:
+    with ProcessGroup(tmp_path, env) as group:
         yield group
-    finally:
-        group.stop_all()
 
 
 class Probe:
@@ -148,7 +113,7 @@ def tiny_scenario(folder: Path) -> tuple[Path, Path]:
     return radar, scenario
 
 
-def start_serial(processes: Processes, colcon_install: Path, folder: Path,
+def start_serial(processes: ProcessGroup, colcon_install: Path, folder: Path,
                  emulator_args: list[str], driver_args: list[str]):
     """The device emulator (tiny scenario) on a pty and driver_node reading it; returns the
     radar configuration."""
@@ -175,7 +140,7 @@ def write_bag(bag: Path, config, frames: list[np.ndarray]) -> None:
                                           sequence=index))
 
 
-def test_serial_driver_recovers_after_unplug(colcon_install: Path, processes: Processes,
+def test_serial_driver_recovers_after_unplug(colcon_install: Path, processes: ProcessGroup,
                                              probe: Probe, tmp_path: Path) -> None:
     config = start_serial(processes, colcon_install, tmp_path,
                           ['--faults', 'disconnect_every_s=5,disconnect_s=1'],
@@ -214,7 +179,7 @@ def _gap_index(frames: list) -> int:
     return int(np.argmax(np.diff(arrival))) + 1
 
 
-def test_simulator_driver(colcon_install: Path, processes: Processes, probe: Probe,
+def test_simulator_driver(colcon_install: Path, processes: ProcessGroup, probe: Probe,
                           tmp_path: Path) -> None:
     radar, scenario = tiny_scenario(tmp_path)
     config = load_radar_config(radar)
@@ -233,7 +198,7 @@ def test_simulator_driver(colcon_install: Path, processes: Processes, probe: Pro
     assert np.all(steps > 0)
 
 
-def test_bad_parameters_exit_with_status_2(colcon_install: Path, processes: Processes) -> None:
+def test_bad_parameters_exit_with_status_2(colcon_install: Path, processes: ProcessGroup) -> None:
     lib = colcon_install / 'lib' / 'fmcw_radar'
     process = processes.start('bad', [str(lib / 'driver_node'), '--ros-args',
                                       '-p', 'source:=serial', '-p', 'config_file:=nonexistent'])
@@ -241,7 +206,7 @@ def test_bad_parameters_exit_with_status_2(colcon_install: Path, processes: Proc
     assert 'nonexistent' in processes.logs()
 
 
-def test_bag_driver_replays_a_recorded_bag(colcon_install: Path, processes: Processes,
+def test_bag_driver_replays_a_recorded_bag(colcon_install: Path, processes: ProcessGroup,
                                            probe: Probe, tmp_path: Path) -> None:
     radar, _ = tiny_scenario(tmp_path)
     config = load_radar_config(radar)
@@ -260,7 +225,7 @@ def test_bag_driver_replays_a_recorded_bag(colcon_install: Path, processes: Proc
     assert "'bag' is deprecated: use 'bag.path'" in processes.logs()
 
 
-def test_serial_driver_publishes_int16_counts(colcon_install: Path, processes: Processes,
+def test_serial_driver_publishes_int16_counts(colcon_install: Path, processes: ProcessGroup,
                                               probe: Probe, tmp_path: Path) -> None:
     """``encoding: int16``: the emulator's int16 ADC counts go out as 16SC2, half the bytes."""
     config = start_serial(processes, colcon_install, tmp_path, ['--format', 'int16'],
@@ -273,7 +238,7 @@ def test_serial_driver_publishes_int16_counts(colcon_install: Path, processes: P
 
 
 def test_int16_encoding_drops_only_the_frames_that_are_not_counts(
-        colcon_install: Path, processes: Processes, probe: Probe, tmp_path: Path) -> None:
+        colcon_install: Path, processes: ProcessGroup, probe: Probe, tmp_path: Path) -> None:
     radar, _ = tiny_scenario(tmp_path)
     config = load_radar_config(radar)
     rng = np.random.default_rng(9)
@@ -301,7 +266,7 @@ def test_int16_encoding_drops_only_the_frames_that_are_not_counts(
 
 
 def test_int16_encoding_is_refused_for_the_simulator(colcon_install: Path,
-                                                     processes: Processes) -> None:
+                                                     processes: ProcessGroup) -> None:
     lib = colcon_install / 'lib' / 'fmcw_radar'
     process = processes.start('bad', [str(lib / 'driver_node'), '--ros-args',
                                       '-p', 'encoding:=int16'])

@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import math
 import os
-import signal
-import subprocess
 import time
 from pathlib import Path
 
@@ -31,6 +29,7 @@ from geometry_msgs.msg import PointStamped, Vector3Stamped
 from ros_harness import Collector
 from sensor_msgs.msg import PointCloud2
 
+from fmcw_radar.cli.supervisor import ProcessGroup
 from fmcw_radar.core.imaging import ImagingParams
 from fmcw_radar.nodes.messages import cloud_to_points, stamp_to_ns
 from fmcw_radar.nodes.qos import subscriber_qos
@@ -73,48 +72,13 @@ def write_scenes(folder: Path) -> dict[str, tuple[Path, Path]]:
     return scenes
 
 
-class Processes:
-    """Started programs, all stopped (SIGINT, then SIGKILL) at teardown."""
-
-    def __init__(self, env: dict[str, str], logs: Path) -> None:
-        self.env = env
-        self.logs = logs
-        self.running: list[tuple[str, subprocess.Popen]] = []
-
-    def start(self, name: str, argv: list[str], **kwargs) -> subprocess.Popen:
-        log = (self.logs / f'{name}.log').open('w')
-        process = subprocess.Popen(argv, env=self.env, stdout=kwargs.pop('stdout', log),
-                                   stderr=log, text=True, cwd='/', **kwargs)
-        self.running.append((name, process))
-        return process
-
-    def check_alive(self) -> None:
-        for name, process in self.running:
-            if process.poll() is not None:
-                raise AssertionError(f'{name} exited with {process.returncode}: '
-                                     f'{(self.logs / f"{name}.log").read_text()[-2000:]}')
-
-    def stop(self) -> None:
-        for _, process in reversed(self.running):
-            if process.poll() is None:
-                process.send_signal(signal.SIGINT)
-        deadline = time.monotonic() + 5.0
-        for _, process in reversed(self.running):
-            try:
-                process.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
-
-
 @pytest.fixture
 def processes(installed_env: dict[str, str], tmp_path: Path):
     env = dict(installed_env)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.setdefault('ROS_DOMAIN_ID', os.environ['ROS_DOMAIN_ID'])
-    started = Processes(env, tmp_path)
-    yield started
-    started.stop()
+    with ProcessGroup(tmp_path, env, cwd=Path('/')) as started:
+        yield started
 
 
 def test_emulator_driver_imaging_tracking_as_installed(colcon_install: Path, processes,
@@ -128,7 +92,7 @@ def test_emulator_driver_imaging_tracking_as_installed(colcon_install: Path, pro
         link = tmp_path / f'{name}_tty'
         emulator = processes.start(f'emulate_{name}', [
             str(lib / 'fmcw-radar'), 'emulate', str(scenario), '--link', str(link), '--quiet'],
-            stdout=subprocess.PIPE)
+            pipe_stdout=True)
         first_line = emulator.stdout.readline()
         assert first_line.startswith('pty /dev/'), first_line
         ros = ['--ros-args', '-r', f'__ns:={namespace}']

@@ -7,7 +7,6 @@ The live graph (harness publishing frames, imaging_node) runs in this process; `
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -31,6 +30,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import String
 
+from fmcw_radar.cli.supervisor import ManagedProcess, ProcessGroup
 from fmcw_radar.core.io import BagReader, BagWriter
 from fmcw_radar.core.simulation import Noise, Scenario, Simulator, Target
 from fmcw_radar.nodes.imaging_node import ImagingNode
@@ -50,23 +50,22 @@ def environment() -> dict[str, str]:
     return env
 
 
-def start(*args: str) -> subprocess.Popen:
-    return subprocess.Popen(command(*args), env=environment(), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+def start(group: ProcessGroup, name: str, *args: str) -> ManagedProcess:
+    return group.start(name, command(*args))
 
 
-def finish(process: subprocess.Popen, timeout: float = 20.0) -> str:
-    """Stop a command with SIGINT (as Ctrl-C would) and return its output."""
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-    try:
-        output, _ = process.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        output, _ = process.communicate()
-        raise AssertionError(f'{process.args} did not stop: {output}') from None
-    assert process.returncode == 0, output
+def finish(group: ProcessGroup, child: ManagedProcess, timeout: float = 20.0) -> str:
+    """Stop a command with SIGINT (as Ctrl-C would); it must exit 0. Its output."""
+    status = group.stop(child, timeout_s=timeout)
+    output = child.output()
+    assert status == 0, f'{child.name} exited with {status}: {output}'
     return output
+
+
+@pytest.fixture
+def group(tmp_path: Path):
+    with ProcessGroup(tmp_path / 'logs', environment()) as started:
+        yield started
 
 
 def recorder_subscribed(graph, topics: list[str]) -> bool:
@@ -92,7 +91,7 @@ def frames():
 
 
 def test_record_live_run_then_replay_into_imaging_reproduces_the_clouds(
-        graph, frames, tmp_path: Path) -> None:
+        graph, frames, group: ProcessGroup, tmp_path: Path) -> None:
     config, frames = frames
     live = unique_namespace('live')
     # Reliable frame subscriptions (the documented override of the sensor-data default): a
@@ -102,67 +101,58 @@ def test_record_live_run_then_replay_into_imaging_reproduces_the_clouds(
     live_clouds = graph.collect(PointCloud2, f'{live}/points')
     topics = [f'{live}/config', f'{live}/frames', f'{live}/points']
     bag = tmp_path / 'live_bag'
-    recorder = start('record', '--out', str(bag), *topics)
-    processes = [recorder]
-    try:
-        graph.frame_publisher(live)
-        graph.config_publisher(live)  # the recorder subscribes once the publisher exists
-        wait_until(lambda: recorder_subscribed(graph, topics[1:]), 20.0, 'the recorder')
-        graph.publish_frames(live, config, frames, period_s=0.1)
-        wait_until(lambda: len(live_clouds) == NUM_FRAMES, 15.0,
-                   lambda: f'the live clouds: {len(live_clouds)}, {live_node.drops}')
-        time.sleep(0.5)
-        output = finish(recorder)
-        # (The live node will see the replayed frames too: keep what the live run made.)
-        live_run = live_clouds.snapshot()
-        assert 'live_bag' in output
+    recorder = start(group, 'record', 'record', '--out', str(bag), *topics)
+    graph.frame_publisher(live)
+    graph.config_publisher(live)  # the recorder subscribes once the publisher exists
+    wait_until(lambda: recorder_subscribed(graph, topics[1:]), 20.0, 'the recorder')
+    graph.publish_frames(live, config, frames, period_s=0.1)
+    wait_until(lambda: len(live_clouds) == NUM_FRAMES, 15.0,
+               lambda: f'the live clouds: {len(live_clouds)}, {live_node.drops}')
+    time.sleep(0.5)
+    output = finish(group, recorder)
+    # (The live node will see the replayed frames too: keep what the live run made.)
+    live_run = live_clouds.snapshot()
+    assert 'live_bag' in output
 
-        # The bag: rosbag2 (MCAP), metadata.yaml with each topic's offered QoS.
-        metadata = yaml.safe_load((bag / 'metadata.yaml').read_text())
-        info = metadata['rosbag2_bagfile_information']
-        assert info['storage_identifier'] == 'mcap'
-        qos = {t['topic_metadata']['name']: t['topic_metadata']['offered_qos_profiles']
-               for t in info['topics_with_message_count']}
-        assert qos[f'{live}/config'][0]['durability'] == 'transient_local'
-        assert qos[f'{live}/frames'][0]['reliability'] == 'reliable'
-        with BagReader(bag) as reader:
-            assert reader.topics == {f'{live}/config': 'std_msgs/msg/String',
-                                     f'{live}/frames': 'sensor_msgs/msg/Image',
-                                     f'{live}/points': 'sensor_msgs/msg/PointCloud2'}
-            assert reader.message_counts[f'{live}/frames'] == NUM_FRAMES
-            assert reader.message_counts[f'{live}/points'] == NUM_FRAMES
-            assert reader.config(f'{live}/config') == config
-            recorded_points = [cdr for _, _, _, cdr in reader.raw_messages([f'{live}/points'])]
+    # The bag: rosbag2 (MCAP), metadata.yaml with each topic's offered QoS.
+    metadata = yaml.safe_load((bag / 'metadata.yaml').read_text())
+    info = metadata['rosbag2_bagfile_information']
+    assert info['storage_identifier'] == 'mcap'
+    qos = {t['topic_metadata']['name']: t['topic_metadata']['offered_qos_profiles']
+           for t in info['topics_with_message_count']}
+    assert qos[f'{live}/config'][0]['durability'] == 'transient_local'
+    assert qos[f'{live}/frames'][0]['reliability'] == 'reliable'
+    with BagReader(bag) as reader:
+        assert reader.topics == {f'{live}/config': 'std_msgs/msg/String',
+                                 f'{live}/frames': 'sensor_msgs/msg/Image',
+                                 f'{live}/points': 'sensor_msgs/msg/PointCloud2'}
+        assert reader.message_counts[f'{live}/frames'] == NUM_FRAMES
+        assert reader.message_counts[f'{live}/points'] == NUM_FRAMES
+        assert reader.config(f'{live}/config') == config
+        recorded_points = [cdr for _, _, _, cdr in reader.raw_messages([f'{live}/points'])]
 
-        # Replay the frames and the configuration into a second imaging_node, recording its
-        # clouds (sqlite3 this time). The live node leaves first: it would process the
-        # replayed frames too.
-        graph.remove(live_node)
-        replayed = unique_namespace('replayed')
-        replay_node = graph.add(ImagingNode(namespace=replayed, cli_args=[
-            '--ros-args', '-r', f'frames:={live}/frames', '-r', f'config:={live}/config'],
-            parameter_overrides=reliable))
-        replayed_clouds = graph.collect(PointCloud2, f'{replayed}/points')
-        second = tmp_path / 'replayed_bag'
-        recorder = start('record', '--out', str(second), '--storage', 'sqlite3',
-                         f'{replayed}/points')
-        processes.append(recorder)
-        wait_until(lambda: recorder_subscribed(graph, [f'{replayed}/points']), 20.0,
-                   'the second recorder')
-        player = start('replay', str(bag), '--topics', f'{live}/config', f'{live}/frames',
-                       '--wait-for-subscribers', '1')
-        processes.append(player)
-        assert player.wait(timeout=30) == 0, player.communicate()[0]
-        wait_until(lambda: len(replayed_clouds) == NUM_FRAMES, 15.0,
-                   lambda: f'the replayed clouds: {len(replayed_clouds)}, '
-                   f'{replay_node.diagnostics.counts} {replay_node.drops}')
-        time.sleep(0.5)
-        finish(recorder)
-    finally:
-        for process in processes:
-            if process.poll() is None:
-                process.kill()
-                process.wait()
+    # Replay the frames and the configuration into a second imaging_node, recording its
+    # clouds (sqlite3 this time). The live node leaves first: it would process the
+    # replayed frames too.
+    graph.remove(live_node)
+    replayed = unique_namespace('replayed')
+    replay_node = graph.add(ImagingNode(namespace=replayed, cli_args=[
+        '--ros-args', '-r', f'frames:={live}/frames', '-r', f'config:={live}/config'],
+        parameter_overrides=reliable))
+    replayed_clouds = graph.collect(PointCloud2, f'{replayed}/points')
+    second = tmp_path / 'replayed_bag'
+    recorder = start(group, 'record_replayed', 'record', '--out', str(second), '--storage',
+                     'sqlite3', f'{replayed}/points')
+    wait_until(lambda: recorder_subscribed(graph, [f'{replayed}/points']), 20.0,
+               'the second recorder')
+    player = start(group, 'replay', 'replay', str(bag), '--topics', f'{live}/config',
+                   f'{live}/frames', '--wait-for-subscribers', '1')
+    assert player.wait(30) == 0, player.output()
+    wait_until(lambda: len(replayed_clouds) == NUM_FRAMES, 15.0,
+               lambda: f'the replayed clouds: {len(replayed_clouds)}, '
+               f'{replay_node.diagnostics.counts} {replay_node.drops}')
+    time.sleep(0.5)
+    finish(group, recorder)
 
     # Message for message: the same stamps, frame ids and point bytes as the live run.
     for live_cloud, cloud in zip(live_run, replayed_clouds.snapshot(), strict=True):
@@ -177,7 +167,8 @@ def test_record_live_run_then_replay_into_imaging_reproduces_the_clouds(
     assert replayed_points == recorded_points  # the serialized messages, byte for byte
 
 
-def test_replay_rate_start_loop_and_clock(graph, frames, tmp_path: Path) -> None:
+def test_replay_rate_start_loop_and_clock(graph, frames, group: ProcessGroup,
+                                          tmp_path: Path) -> None:
     config, frames = frames
     namespace = unique_namespace('played')
     bag = tmp_path / 'paced'
@@ -193,16 +184,11 @@ def test_replay_rate_start_loop_and_clock(graph, frames, tmp_path: Path) -> None
     configs = graph.collect(String, '/radar/config', latched)
     clock = graph.collect(Clock, '/clock', 1000)
     # Start 0.12 s in: frames 0..2 (at 0, 50, 100 ms) are skipped, the configuration is not.
-    player = start('replay', str(bag), '--rate', '2', '--start', '0.12', '--clock',
-                   '--delay', '0.5', '--wait-for-subscribers', '1')
-    try:
-        assert player.wait(timeout=30) == 0, player.communicate()[0]
-        wait_until(lambda: len(received) == NUM_FRAMES - 3, 5.0, 'the frames after --start')
-        wait_until(lambda: len(configs) == 1, 5.0, 'the latched configuration')
-    finally:
-        if player.poll() is None:
-            player.kill()
-            player.wait()
+    player = start(group, 'replay', 'replay', str(bag), '--rate', '2', '--start', '0.12',
+                   '--clock', '--delay', '0.5', '--wait-for-subscribers', '1')
+    assert player.wait(30) == 0, player.output()
+    wait_until(lambda: len(received) == NUM_FRAMES - 3, 5.0, 'the frames after --start')
+    wait_until(lambda: len(configs) == 1, 5.0, 'the latched configuration')
     assert [stamp_to_ns(m.header.stamp) for m in received.snapshot()] == \
         [f.stamp_ns for f in frames[3:]]
     times = np.array([stamp_to_ns(m.clock) for m in clock.snapshot()])
@@ -210,13 +196,14 @@ def test_replay_rate_start_loop_and_clock(graph, frames, tmp_path: Path) -> None
     assert times[0] >= start_ns + 120_000_000 - 1 and times[-1] <= frames[-1].stamp_ns
 
     # --loop plays again and again until interrupted.
-    looped = start('replay', str(bag), '--loop', '--rate', '4', '--topics',
-                   f'{namespace}/frames', '--delay', '0.5', '--wait-for-subscribers', '1')
+    looped = start(group, 'replay_loop', 'replay', str(bag), '--loop', '--rate', '4',
+                   '--topics', f'{namespace}/frames', '--delay', '0.5',
+                   '--wait-for-subscribers', '1')
     try:
         wait_until(lambda: len(received) >= NUM_FRAMES - 3 + 2 * NUM_FRAMES, 20.0,
                    'two more passes')
     finally:
-        output = finish(looped)
+        output = finish(group, looped)
     assert f'{namespace}/frames' in output
 
 

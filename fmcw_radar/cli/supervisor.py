@@ -67,6 +67,16 @@ class ManagedProcess:
     def alive(self) -> bool:
         return self.process.poll() is None
 
+    def wait(self, timeout_s: float) -> int:
+        """Wait for the child to exit by itself; its exit status.
+
+        Raises
+        ------
+        subprocess.TimeoutExpired
+            When it still runs after ``timeout_s``.
+        """
+        return self.process.wait(timeout=timeout_s)
+
     def output(self, tail_chars: int | None = None) -> str:
         """What the child wrote to its log so far (the last ``tail_chars`` characters)."""
         text = self.log_path.read_text(errors='replace') if self.log_path.is_file() else ''

@@ -13,10 +13,15 @@ The ROS pipeline, as a robot runs it, for about ``--duration`` seconds:
 5. a summary (targets found vs truth, displacement tracked vs truth, topic rates, latencies)
    is printed and written to ``DIR/summary.txt``.
 
-Every node runs as ``python -m fmcw_radar.nodes.<node>`` from the source tree (no colcon
-needed), with ROS discovery kept on this machine and a private ``ROS_DOMAIN_ID`` unless one is
-set. When rclpy or the nodes are missing, or the live run records nothing, the demo falls back
-to ``simulate -> process -> plots`` on the same scenario and says so in the summary.
+Every node runs as ``python -m fmcw_radar.nodes.<node>`` with this interpreter and the
+``fmcw_radar`` it imported (the source tree, a virtual environment or a colcon install: no
+colcon needed), under ``fmcw_radar.cli.supervisor``, with ROS discovery kept on this machine and
+a private ``ROS_DOMAIN_ID`` unless one is set. The scene is found by name like every shipped
+scenario (``config/scenarios`` of the source tree or ``share/fmcw_radar/config/scenarios`` of an
+install); the summary and the truth of the recorded frames come from ``core/offline``
+(``run_summary``, ``live_truth``). When rclpy or the nodes are missing, or the live run records
+nothing, the demo falls back to ``simulate -> process -> plots`` on the same scenario and says
+so in the summary.
 """
 
 from __future__ import annotations
@@ -26,14 +31,13 @@ import importlib.util
 import os
 import random
 import shutil
-import signal
-import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import fmcw_radar
+from fmcw_radar.cli.supervisor import CLEAN_EXIT, ManagedProcess, ProcessGroup
 from fmcw_radar.core.config import ConfigError
 from fmcw_radar.core.device.settings import DEFAULT_SCENARIO
 
@@ -49,13 +53,8 @@ RECORDED_TOPICS = ('/radar/frames', '/radar/config', '/radar/points', '/radar/di
 #: What the demo writes into DIR (removed first when present, nothing else is touched).
 OUTPUTS = ('recorded', 'truth', 'processed', 'simulated', 'plots', 'logs', 'summary.txt',
            'scenario.yaml')
-#: Seconds given to the nodes to come up before the driver starts, and to stop cleanly.
+#: Seconds given to the nodes to come up before the driver starts.
 STARTUP_S = 2.0
-STOP_TIMEOUT_S = 10.0
-
-
-def repo_root() -> Path:
-    return Path(__file__).resolve().parents[3]
 
 
 def write_scene(out: Path) -> Path:
@@ -80,66 +79,16 @@ def ros_unavailable_reason() -> str | None:
     return None
 
 
-@dataclass
-class ManagedProcess:
-    """A child process with its log file."""
-
-    name: str
-    process: subprocess.Popen[bytes]
-    log_path: Path
-    log: Any
-
-    def alive(self) -> bool:
-        return self.process.poll() is None
-
-
-@dataclass
-class ProcessGroup:
-    """Children started by the demo, stopped in reverse order (or as asked) whatever happens."""
-
-    log_dir: Path
-    env: dict[str, str]
-    children: list[ManagedProcess] = field(default_factory=list)
-
-    def start(self, name: str, command: list[str]) -> ManagedProcess:
-        self.log_dir.mkdir(parents=True, exist_ok=True)
-        log_path = self.log_dir / f'{name}.log'
-        log = log_path.open('wb')
-        process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT,
-                                   stdin=subprocess.DEVNULL, env=self.env, cwd=repo_root(),
-                                   start_new_session=True)
-        child = ManagedProcess(name, process, log_path, log)
-        self.children.append(child)
-        with (self.log_dir / 'pids.txt').open('a') as pids:
-            pids.write(f'{process.pid} {name}\n')
-        return child
-
-    def stop(self, child: ManagedProcess, timeout_s: float = STOP_TIMEOUT_S) -> int | None:
-        """SIGINT (a clean shutdown: the recorder closes its bag), then SIGTERM, then SIGKILL."""
-        for sig, wait_s in ((signal.SIGINT, timeout_s), (signal.SIGTERM, 3.0),
-                            (signal.SIGKILL, 3.0)):
-            if not child.alive():
-                break
-            try:
-                child.process.send_signal(sig)
-            except ProcessLookupError:
-                break
-            try:
-                child.process.wait(timeout=wait_s)
-            except subprocess.TimeoutExpired:
-                continue
-        child.log.close()
-        return child.process.poll()
-
-    def stop_all(self) -> None:
-        for child in reversed(self.children):
-            self.stop(child)
+def package_import_root() -> Path:
+    """The folder this ``fmcw_radar`` was imported from (source tree, site-packages, ...)."""
+    return Path(fmcw_radar.__file__).resolve().parents[1]
 
 
 def demo_environment() -> dict[str, str]:
-    """The children's environment: source tree on the path, ROS discovery on this machine."""
+    """The children's environment: this ``fmcw_radar`` importable, ROS discovery on this
+    machine, a private domain unless one is set."""
     env = dict(os.environ)
-    root = str(repo_root())
+    root = str(package_import_root())
     env['PYTHONPATH'] = os.pathsep.join([root] + [p for p in env.get('PYTHONPATH', '')
                                                   .split(os.pathsep) if p and p != root])
     env['PYTHONUNBUFFERED'] = '1'
@@ -179,10 +128,9 @@ def run_live(out: Path, scenario_path: Path, duration_s: float, group: ProcessGr
     time.sleep(STARTUP_S)
     driver = group.start('driver_node', node_command('driver_node',
                                                      driver_parameters(scenario_path)))
+    children: tuple[ManagedProcess, ...] = (driver, imaging, tracking, recorder)
     deadline = time.monotonic() + duration_s + STARTUP_S
-    while time.monotonic() < deadline:
-        if not all(child.alive() for child in (recorder, imaging, tracking, driver)):
-            break
+    while time.monotonic() < deadline and all(child.alive() for child in children):
         time.sleep(0.1)
     # Stop the source first, the consumers next (they finish the frames they hold), the
     # recorder last so that it keeps everything they published.
@@ -192,57 +140,12 @@ def run_live(out: Path, scenario_path: Path, duration_s: float, group: ProcessGr
         group.stop(child)
     time.sleep(0.3)
     group.stop(recorder)
-    clean = (0, -signal.SIGINT, 130)
-    notes += [f'{child.name} exited with status {child.process.returncode} '
-              f'(log: {child.log_path})'
-              for child in (driver, imaging, tracking, recorder)
-              if child.process.returncode not in clean]
+    notes += [f'{child.name} exited with status {child.returncode} (log: {child.log_path})'
+              for child in children if child.returncode not in CLEAN_EXIT]
     if not (recorded / 'metadata.yaml').is_file():
         notes.append(f'the recorder left no complete bag (log: {recorder.log_path})')
         return None
     return recorded
-
-
-def write_live_truth(recorded: Path, scenario_path: Path, out_bag: Path,
-                     search_frames: int = 200, max_lost: int = 20) -> int:
-    """Ground truth of the recorded frames, stamped like them, into ``out_bag``.
-
-    The driver streams ``Simulator.frame(0), frame(1), ...`` stamped with its own clock, and
-    the recorder may miss some. The simulator is deterministic per index, so each recorded
-    frame is identified by comparing its samples with the simulated frames (exactly equal,
-    float32): the first among the scenario's first ``search_frames``, each later one among the
-    ``max_lost`` frames after its predecessor. Returns the number of frames described.
-
-    Raises
-    ------
-    ConfigError
-        When a recorded frame is not one of the scenario's.
-    """
-    import dataclasses
-
-    import numpy as np
-
-    from fmcw_radar.core.io import BagWriter, read_frames
-    from fmcw_radar.core.io.truth import write_truth
-    from fmcw_radar.core.simulation import Simulator, load_scenario
-
-    simulator = Simulator(load_scenario(scenario_path))
-    previous = -1
-    written = 0
-    with BagWriter(out_bag) as bag:
-        for position, frame in read_frames(recorded):
-            window = search_frames if previous < 0 else max_lost
-            index = next((i for i in range(previous + 1, previous + 1 + window)
-                          if np.array_equal(simulator.frame(i).samples, frame.samples)), None)
-            if index is None:
-                raise ConfigError(f'{recorded} frame {position}', 'samples',
-                                  f'one of the demo scenario frames {previous + 1} .. '
-                                  f'{previous + window}')
-            write_truth(bag, dataclasses.replace(simulator.truth(index),
-                                                 stamp_ns=frame.stamp_ns))
-            previous = index
-            written += 1
-    return written
 
 
 def run_offline(out: Path, scenario_path: Path, duration_s: float) -> Path:
@@ -257,109 +160,13 @@ def run_offline(out: Path, scenario_path: Path, duration_s: float) -> Path:
     return bag
 
 
-def _target_lines(clouds: dict[int, Any], truths: list[Any], names: list[str]) -> list[str]:
-    import numpy as np
-
-    from fmcw_radar.core.offline import evaluate
-
-    lines = []
-    for match in evaluate.match_targets(clouds, truths):
-        name = names[match.target_id] if match.target_id < len(names) else ''
-        lines.append(f'    target {match.target_id} {name}: found in {match.found}/'
-                     f'{match.frames} frames ({100 * match.found_fraction:.0f} %), median '
-                     f'error range {match.range_error_m * 100:.1f} cm, azimuth '
-                     f'{np.degrees(match.azimuth_error_rad):.2f} deg, elevation '
-                     f'{np.degrees(match.elevation_error_rad):.2f} deg')
-    points = [cloud.size for cloud in clouds.values()]
-    if points:
-        lines.append(f'    points per frame: mean {np.mean(points):.1f}, max {max(points)}')
-    return lines
-
-
-def _track_lines(tracks: dict[int, Any], truths: list[Any], config: Any,
-                 velocity_window_s: float) -> list[str]:
-    from fmcw_radar.core.offline import evaluate
-
-    lines = []
-    for track_id, track in sorted(tracks.items()):
-        error = evaluate.motion_error(track, truths, config.chirp_start_times_s,
-                                      velocity_window_s=velocity_window_s) \
-            if truths and config is not None else None
-        text = (f'    track {track_id}: {track.times_s.size} samples over '
-                f'{track.times_s[-1] - track.times_s[0]:.2f} s from range '
-                f'{track.range_m[0]:.3f} m, moved '
-                f'{(track.displacement_m[-1] - track.displacement_m[0]) * 1e3:+.3f} mm')
-        if error is not None:
-            velocity = 'n/a (track shorter than the window)' \
-                if error.max_velocity_error_mps != error.max_velocity_error_mps \
-                else f'{error.max_velocity_error_mps * 1e3:.2f} mm/s'
-            text += (f' (truth {error.true_span_m * 1e3:+.3f} mm, target {error.target_id}); '
-                     f'max error {error.max_displacement_error_m * 1e3:.3f} mm, '
-                     f'max velocity error {velocity}')
-        lines.append(text)
-    return lines or ['    (no valid track)']
-
-
-def summarize(mode: str, source_bag: Path, processed: Path, process_summary: Any,
-              notes: list[str], live: bool) -> str:
-    """The demo's summary text: targets vs truth, displacement vs truth, rates, latencies.
-
-    For a live run both the nodes' outputs (recorded) and the offline processing of the
-    recorded frames are compared with the truth: the offline figures show the algorithms, the
-    live ones what the nodes delivered on this machine (frames dropped under load included).
-    """
-    import numpy as np
-
-    from fmcw_radar.core.io import BagReader
-    from fmcw_radar.core.offline import evaluate
-    from fmcw_radar.core.simulation import load_scenario
-    from fmcw_radar.core.tracking import TrackingParams
-
-    names = [target.name for target in load_scenario(SCENARIO).targets]
-    window_s = TrackingParams().velocity_window_s
-    with BagReader(source_bag) as reader:
-        config = reader.config()
-        topics = set(reader.topics)
-    truths = evaluate.truth_frames(processed)   # process copied the truth in
-    lines = [f'fmcw_radar demo: {mode}', '',
-             'targets found (a point within 0.15 m and 4 deg of the truth, per frame):']
-    sources = [('offline process', processed)]
-    if live:
-        sources.insert(0, ('live imaging_node', source_bag))
-    for label, bag in sources:
-        if bag == source_bag and '/radar/points' not in topics:
-            lines.append(f'  {label}: no point clouds recorded')
-            continue
-        clouds = evaluate.read_points(bag)
-        lines.append(f'  {label} ({len(clouds)} clouds):')
-        lines += _target_lines(clouds, truths, names) if truths else ['    (no truth)']
-    lines += ['', f'displacement tracked (automatic bin selection; velocity over '
-                  f'{window_s:g} s against the truth over the same window):']
-    for label, bag in sources:
-        label = label.replace('imaging_node', 'tracking_node')
-        if bag == source_bag and '/radar/displacement' not in topics:
-            lines.append(f'  {label}: no displacement recorded')
-            continue
-        lines.append(f'  {label}:')
-        lines += _track_lines(evaluate.read_tracks(bag), truths, config, window_s)
-    lines += ['', 'topic rates' + (' and latencies (receive time at the recorder - '
-                                   'acquisition stamp):' if live else ':')]
-    for topic, stat in sorted(evaluate.topic_stats(source_bag if live else processed).items()):
-        text = f'  {topic:<30} {stat.count:>7} messages {stat.rate_hz:8.1f} Hz'
-        if live and stat.latency_s is not None and stat.latency_s.size:
-            text += (f'   latency median {np.median(stat.latency_s) * 1e3:6.1f} ms, '
-                     f'p95 {np.percentile(stat.latency_s, 95) * 1e3:6.1f} ms')
-        lines.append(text)
-    lines += ['', 'offline processing (fmcw-radar process --track --plot):',
-              *('  ' + row for row in process_summary.table().splitlines())]
-    if notes:
-        lines += ['', 'notes:', *('  ' + note for note in notes)]
-    return '\n'.join(lines)
-
-
 def run(args: argparse.Namespace) -> int:
     from fmcw_radar.core.io import BagError
+    from fmcw_radar.core.offline.live_truth import write_live_truth
     from fmcw_radar.core.offline.process import ProcessOptions, process_bag
+    from fmcw_radar.core.offline.run_summary import summarize
+    from fmcw_radar.core.simulation import load_scenario
+    from fmcw_radar.core.tracking import TrackingParams
 
     if not 0.5 <= args.duration <= 600:
         raise ConfigError('--duration', args.duration, 'between 0.5 and 600 seconds')
@@ -378,15 +185,12 @@ def run(args: argparse.Namespace) -> int:
     source_bag: Path | None = None
     truth_bag: Path | None = None
     if reason is None:
-        group = ProcessGroup(out / 'logs', demo_environment())
         started = time.monotonic()
-        try:
+        with ProcessGroup(out / 'logs', demo_environment(), cwd=out) as group:
             print(f'demo: running driver_node, imaging_node, tracking_node and record for '
                   f'{args.duration:g} s (ROS_DOMAIN_ID={group.env["ROS_DOMAIN_ID"]})',
                   file=sys.stderr)
             source_bag = run_live(out, scenario_path, args.duration, group, notes)
-        finally:
-            group.stop_all()
         if source_bag is not None:
             notes.append(f'live run took {time.monotonic() - started:.1f} s; node logs in '
                          f'{out / "logs"}')
@@ -407,8 +211,10 @@ def run(args: argparse.Namespace) -> int:
             if live else 'offline fallback: simulate -> process')
     summary = process_bag(source_bag, out / 'processed', options=ProcessOptions(
         track=True, plot_dir=out / 'plots', truth_bag=truth_bag))
-    text = summarize(f'{mode}, scenario {SCENARIO}', source_bag, out / 'processed', summary,
-                     notes, live)
+    names = [target.name for target in load_scenario(scenario_path).targets]
+    text = summarize(f'fmcw_radar demo: {mode}, scenario {SCENARIO}', source_bag,
+                     out / 'processed', summary.table(), notes, live, names,
+                     TrackingParams().velocity_window_s)
     (out / 'summary.txt').write_text(text + '\n')
     print(text)
     return 0
