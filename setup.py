@@ -17,6 +17,7 @@ setup(
         (f'share/{PACKAGE}/config/scenarios', glob('config/scenarios/*.yaml')),
         (f'share/{PACKAGE}/config/mmwave', glob('config/mmwave/*.cfg')),
         (f'share/{PACKAGE}/launch', glob('launch/*.launch.py')),
+        (f'share/{PACKAGE}/rviz', glob('rviz/*.rviz')),
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'pyserial', 'pyyaml', 'rosbags>=0.10.9'],
     zip_safe=True,

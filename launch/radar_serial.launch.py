@@ -4,7 +4,8 @@
         namespace:=radar_front
 
 The radar configuration (preset name or YAML file) must describe what the front end streams;
-the driver publishes it latched on <namespace>/config for the other two nodes.
+the driver publishes it latched on <namespace>/config for the other two nodes. ``rviz:=true``
+opens rviz2 on the point cloud (rviz/fmcw_radar.rviz, in <frame_id>, coloured by velocity).
 """
 
 from launch import LaunchDescription
@@ -48,6 +49,9 @@ def generate_launch_description() -> LaunchDescription:
                               'counts (half the bytes; the front end must send int16)'),
         DeclareLaunchArgument('publish_tf', default_value='false',
                               description='publish the static transform base_link -> frame_id'),
+        DeclareLaunchArgument('rviz', default_value='false',
+                              description='start rviz2 with share/fmcw_radar/rviz/fmcw_radar.rviz '
+                              '(the point cloud coloured by velocity, in frame_id)'),
         *[DeclareLaunchArgument(axis, default_value='0.0',
                                 description=f'radar pose in base_link: {axis} (m or rad)')
           for axis in POSE],
@@ -72,4 +76,10 @@ def generate_launch_description() -> LaunchDescription:
                      arguments=['--frame-id', 'base_link', '--child-frame-id', frame_id,
                                 *[item for axis in POSE
                                   for item in (f'--{axis}', LaunchConfiguration(axis))]])
-    return LaunchDescription([*arguments, driver, imaging, tracking, transform])
+    # The RViz file shows /radar/points (the default namespace): remapped to this one.
+    rviz = Node(package='rviz2', executable='rviz2', name='rviz2', output='screen',
+                condition=IfCondition(LaunchConfiguration('rviz')),
+                arguments=['-d', PathJoinSubstitution([FindPackageShare(PACKAGE), 'rviz',
+                                                       'fmcw_radar.rviz']), '-f', frame_id],
+                remappings=[('/radar/points', ['/', namespace, '/points'])])
+    return LaunchDescription([*arguments, driver, imaging, tracking, transform, rviz])

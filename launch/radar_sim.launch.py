@@ -6,7 +6,8 @@
 Every node runs in ``namespace`` (relative topics: <namespace>/frames, /config, /points,
 /displacement, ...); launch it twice with two namespaces for two radars. With
 ``publish_tf:=true`` a static transform base_link -> <frame_id> is published from the ``x y z``
-(metres) and ``roll pitch yaw`` (radians) arguments.
+(metres) and ``roll pitch yaw`` (radians) arguments; ``rviz:=true`` opens rviz2 on the point
+cloud (rviz/fmcw_radar.rviz, in <frame_id>, coloured by radial velocity).
 """
 
 from launch import LaunchDescription
@@ -44,6 +45,9 @@ def generate_launch_description() -> LaunchDescription:
                               description='TF frame of the radar'),
         DeclareLaunchArgument('publish_tf', default_value='false',
                               description='publish the static transform base_link -> frame_id'),
+        DeclareLaunchArgument('rviz', default_value='false',
+                              description='start rviz2 with share/fmcw_radar/rviz/fmcw_radar.rviz '
+                              '(the point cloud coloured by velocity, in frame_id)'),
         *[DeclareLaunchArgument(axis, default_value='0.0',
                                 description=f'radar pose in base_link: {axis} (m or rad)')
           for axis in POSE],
@@ -65,4 +69,10 @@ def generate_launch_description() -> LaunchDescription:
                      arguments=['--frame-id', 'base_link', '--child-frame-id', frame_id,
                                 *[item for axis in POSE
                                   for item in (f'--{axis}', LaunchConfiguration(axis))]])
-    return LaunchDescription([*arguments, driver, imaging, tracking, transform])
+    # The RViz file shows /radar/points (the default namespace): remapped to this one.
+    rviz = Node(package='rviz2', executable='rviz2', name='rviz2', output='screen',
+                condition=IfCondition(LaunchConfiguration('rviz')),
+                arguments=['-d', PathJoinSubstitution([FindPackageShare(PACKAGE), 'rviz',
+                                                       'fmcw_radar.rviz']), '-f', frame_id],
+                remappings=[('/radar/points', ['/', namespace, '/points'])])
+    return LaunchDescription([*arguments, driver, imaging, tracking, transform, rviz])

@@ -12,6 +12,7 @@ import re
 from pathlib import Path
 
 import pytest
+import yaml
 from conftest import REPO_ROOT
 
 from fmcw_radar.core.config import to_dict
@@ -89,6 +90,62 @@ def test_driver_parameters_exist(name: str) -> None:
     fields = set(flatten(to_dict(DriverSettings())))
     assert names and names <= fields, names - fields
     assert not names & set(DEPRECATED_NAMES), 'launch files use the section names'
+
+
+@pytest.mark.parametrize('name', ['radar_sim.launch.py', 'radar_serial.launch.py'])
+def test_rviz_argument_starts_rviz2_with_the_installed_view(name: str) -> None:
+    tree = ast.parse((LAUNCH / name).read_text())
+    declared = {constant(c.args[0]): constant(keyword(c, 'default_value'))
+                for c in calls(tree, 'DeclareLaunchArgument')}
+    assert declared['rviz'] == 'false'
+    rviz = next(n for n in calls(tree, 'Node') if constant(keyword(n, 'package')) == 'rviz2')
+    assert constant(keyword(rviz, 'executable')) == 'rviz2'
+    assert "LaunchConfiguration('rviz')" in ast.unparse(keyword(rviz, 'condition'))
+    arguments = ast.unparse(keyword(rviz, 'arguments'))
+    assert "'-d'" in arguments and "'rviz', 'fmcw_radar.rviz'" in arguments
+    assert "'-f', frame_id" in arguments   # the view's fixed frame follows frame_id
+    assert (REPO_ROOT / 'rviz' / 'fmcw_radar.rviz').is_file()
+    # The view's topic, moved into the launch namespace.
+    remapped = ast.literal_eval(keyword(rviz, 'remappings').elts[0].elts[0])
+    assert remapped == rviz_points_display()['Topic']['Value']
+
+
+def rviz_points_display() -> dict:
+    """The PointCloud2 display of rviz/fmcw_radar.rviz."""
+    view = yaml.safe_load((REPO_ROOT / 'rviz' / 'fmcw_radar.rviz').read_text())
+    displays = view['Visualization Manager']['Displays']
+    return next(d for d in displays if d['Class'] == 'rviz_default_plugins/PointCloud2')
+
+
+def test_rviz_view_shows_the_points_in_the_radar_frame_at_their_qos() -> None:
+    from fmcw_radar.core.imaging import POINT_DTYPE
+    from fmcw_radar.nodes.frame_input import DEFAULT_FRAME_ID
+    from fmcw_radar.nodes.qos import publisher_qos
+
+    view = yaml.safe_load((REPO_ROOT / 'rviz' / 'fmcw_radar.rviz').read_text())
+    manager = view['Visualization Manager']
+    # RViz2 (Jazzy) class names: rviz_common panels, rviz_default_plugins displays and tools.
+    classes = [p['Class'] for p in view['Panels']] + [d['Class'] for d in manager['Displays']] \
+        + [t['Class'] for t in manager['Tools']] + [manager['Views']['Current']['Class']]
+    assert all(c.startswith('rviz_common/') for c in classes[:len(view['Panels'])]), classes
+    assert all(c.startswith('rviz_default_plugins/') for c in classes[len(view['Panels']):])
+    assert manager['Global Options']['Fixed Frame'] == DEFAULT_FRAME_ID
+    points = rviz_points_display()
+    tree = ast.parse((LAUNCH / 'radar_sim.launch.py').read_text())
+    namespace = next(constant(keyword(c, 'default_value'))
+                     for c in calls(tree, 'DeclareLaunchArgument')
+                     if constant(c.args[0]) == 'namespace')
+    assert points['Topic']['Value'] == f'/{namespace}/points'
+    # Coloured by the cloud's radial velocity field, on a fixed scale.
+    assert points['Color Transformer'] == 'Intensity' and points['Position Transformer'] == 'XYZ'
+    assert points['Channel Name'] == 'velocity' and 'velocity' in POINT_DTYPE.names
+    assert points['Autocompute Intensity Bounds'] is False
+    assert points['Min Intensity'] < 0 < points['Max Intensity']
+    # The subscription asks for what the imaging node offers (reliable, volatile).
+    offered = publisher_qos()
+    assert points['Topic']['Reliability Policy'] == offered.reliability.name.title()
+    assert points['Topic']['Durability Policy'] == offered.durability.name.title()
+    assert points['Topic']['History Policy'] == 'Keep Last' and points['Topic']['Depth'] >= 1
 
 
 def test_default_scenario_exists() -> None:

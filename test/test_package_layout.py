@@ -39,6 +39,7 @@ def test_colcon_install_layout(colcon_install: Path) -> None:
         assert (share / 'fmcw_radar' / 'config' / preset).is_file()
     for launch_file in (REPO_ROOT / 'launch').glob('*.launch.py'):
         assert (share / 'fmcw_radar' / 'launch' / launch_file.name).is_file()
+    assert (share / 'fmcw_radar' / 'rviz' / 'fmcw_radar.rviz').is_file()
 
 
 def test_installed_cli_runs(colcon_install: Path, installed_env: dict[str, str]) -> None:
