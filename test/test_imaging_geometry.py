@@ -158,3 +158,17 @@ def test_process_and_plots_of_a_linear_array_bag(iwr6843, tmp_path) -> None:
     for points in clouds.values():
         assert len(points) == 1 and points['elevation'][0] == 0.0 and points['z'][0] == 0.0
     assert (tmp_path / 'plots' / 'angle_spectra.png').exists()
+
+
+def test_board_presets_get_the_angles_of_their_layout(iwr6843) -> None:
+    """TI board presets (core/config/boards.py): all three TX planar; TX1 alone is a row on
+    the ISK and the 1843BOOST, but a 2 x 2 block of RX (still planar) on the AOP."""
+    from fmcw_radar.core.config.boards import BOARDS, apply_board
+
+    for name in BOARDS:
+        config = apply_board(iwr6843, name)
+        assert angle_support(config.virtual_positions_m, config.wavelength_m).kind == 'planar'
+        single = apply_board(with_tx_order(iwr6843, (0,)), name)
+        support = angle_support(single.virtual_positions_m, single.wavelength_m)
+        expected = 'azimuth, elevation' if name == 'iwr6843aop' else 'azimuth'
+        assert support.angles == expected, name
