@@ -264,3 +264,53 @@ def test_the_emulator_refuses_non_loopback_addresses(tmp_path: Path) -> None:
         with pytest.raises(ConfigError) as caught:
             Dca1000Emulator(config, lambda k: None, **{key: address})
         assert caught.value.key == key
+
+
+# ---- through the source table and fmcw-radar capture -----------------------------------------
+def test_open_source_builds_it_from_the_driver_settings(tmp_path: Path) -> None:
+    from fmcw_radar.core.config import build
+    from fmcw_radar.core.device import FrameSource, open_source
+    from fmcw_radar.core.device.settings import DriverSettings
+    loop = Loopback(tmp_path, max_frames=12)
+    settings = build(DriverSettings, {'source': 'dca1000', 'dca1000': {
+        'cli_config': str(loop.cfg_path), 'cli_port': loop.emulator.cli_path,
+        'host_ip': '127.0.0.1', 'fpga_ip': loop.card_ip, 'config_port': loop.config_port,
+        'data_port': loop.data_port, 'board': 'iwr6843isk'}})
+    frames: list = []
+    source = open_source(settings, frames.append)
+    assert isinstance(source, FrameSource) and source.kind == 'dca1000'
+    assert settings.sample_encoding == 'int16'
+    loop.source = source
+    loop.frames = frames
+    loop.run(lambda: len(frames) >= 12)
+    stats = source.stats()
+    assert stats.frames == 12 and stats.incomplete == 0 and stats.lost == 0
+    assert stats.extras['fpga_version'] == '2.8' and not stats.failed
+    reference = load_dca1000_capture(loop.record, loop.cfg_path, board='iwr6843isk').frames
+    for frame in frames:
+        np.testing.assert_array_equal(frame.samples, reference[frame.sequence].samples)
+
+
+def test_capture_writes_a_bag_identical_to_the_import(tmp_path: Path, capsys) -> None:
+    from fmcw_radar.cli.main import main
+    from fmcw_radar.core.io import read_frames
+    loop = Loopback(tmp_path, max_frames=None,
+                    faults=Dca1000Faults(drop=0.01, seed=5))
+    loop.emulator.start()
+    try:
+        status = main(['capture', '--source', 'dca1000', '--cfg', str(loop.cfg_path),
+                       '--cli-port', loop.emulator.cli_path, '--host-ip', '127.0.0.1',
+                       '--fpga-ip', loop.card_ip, '--config-port', str(loop.config_port),
+                       '--data-port', str(loop.data_port), '--frames', '20', '--quiet',
+                       '--out', str(tmp_path / 'bag')])
+    finally:
+        loop.emulator.close()
+    assert status == 0
+    out = capsys.readouterr().out
+    assert '20 frames written' in out and 'incomplete' in out and 'lost' in out
+    written = [frame for _, frame in read_frames(tmp_path / 'bag')]
+    assert len(written) == 20
+    reference = load_dca1000_capture(loop.record, loop.cfg_path, board='iwr6843isk').frames
+    by_content = {frame.samples.tobytes(): index for index, frame in enumerate(reference)}
+    indices = [by_content[frame.samples.tobytes()] for frame in written]   # each one of them
+    assert indices == sorted(indices) and not set(indices) & loop.emulator.stats.frames_with_drops

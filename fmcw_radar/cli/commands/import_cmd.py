@@ -61,13 +61,14 @@ def _run(args: argparse.Namespace) -> int:
                                   '(required with --format dca1000)', SOURCE)
             recording = load_dca1000_capture(args.file, args.cfg, start_ns=start_ns or 0,
                                              iq_order=args.iq_order or 'auto',
-                                             strict=args.strict,
+                                             strict=args.strict, board=args.board,
                                              load=False)  # streamed into the bag
         else:
-            if args.cfg is not None or args.iq_order is not None:
-                raise ConfigError('--cfg' if args.cfg is not None else '--iq-order',
-                                  args.cfg or args.iq_order,
-                                  'only with --format dca1000 (ifx reads config.json)', SOURCE)
+            for flag, value in (('--cfg', args.cfg), ('--iq-order', args.iq_order),
+                                ('--board', args.board)):
+                if value is not None:
+                    raise ConfigError(flag, value, 'only with --format dca1000 (ifx reads '
+                                      'config.json)', SOURCE)
             recording = import_ifx_recording(args.file, start_ns=start_ns)
             if recording.truncated and args.strict:
                 raise RecordingError(recording.truncated)
@@ -122,6 +123,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              "from adcbufCfg's sample-swap field (0: I first)")
     parser.add_argument('--iq-swap', action='store_true',
                         help='deprecated: --iq-order qi')
+    parser.add_argument('--board', default=None,
+                        help='dca1000: antenna layout preset (iwr6843isk, iwr6843aop, '
+                             'iwr1843boost, awr1843boost); default: guessed from the .cfg '
+                             '(3 TX x 4 RX: the ISK layout, else a linear array)')
     parser.add_argument('--strict', action='store_true',
                         help='refuse a capture that ends inside a frame or holds another frame '
                              'count than frameCfg (default: warn; a truncated capture keeps '

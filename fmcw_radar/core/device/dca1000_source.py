@@ -38,7 +38,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import serial
 
@@ -47,6 +47,7 @@ from fmcw_radar.core.device.clock import DeviceClock
 from fmcw_radar.core.device.dca1000_assembler import AssembledFrame, FrameAssembler
 from fmcw_radar.core.device.dca1000_card import CardError, Dca1000Card, bind_error
 from fmcw_radar.core.device.mmwave_cli import CliError, MmwaveCli
+from fmcw_radar.core.device.source import SourceContext, SourceStats
 from fmcw_radar.core.frame import RadarFrame
 from fmcw_radar.core.protocol.dca1000 import (
     DATA_HEADER_LENGTH,
@@ -54,7 +55,7 @@ from fmcw_radar.core.protocol.dca1000 import (
     MAX_BYTE_COUNT,
     MAX_DATA_PAYLOAD,
     check_streaming_cfg,
-    decode_dca1000_frames,
+    decode_board_frames,
     frame_bytes,
     parse_data_header,
 )
@@ -63,7 +64,11 @@ from fmcw_radar.core.protocol.mmwave_cfg import (
     config_from_mmwave_cfg,
     read_mmwave_cfg,
     resolve_iq_order,
+    rx_antennas,
 )
+
+if TYPE_CHECKING:
+    from fmcw_radar.core.device.settings import DriverSettings
 
 FrameCallback = Callable[[RadarFrame], None]
 EventCallback = Callable[[str, str], None]
@@ -175,9 +180,9 @@ class Dca1000FrameSource:
                  clock_ns: Callable[[], int] = time.time_ns,
                  open_port: Callable[..., Any] = serial.serial_for_url) -> None:
         self.cfg = cfg if isinstance(cfg, MmwaveCfg) else read_mmwave_cfg(str(cfg))
-        config, _, self.notes = config_from_mmwave_cfg(self.cfg)
-        if board:
-            config = self._apply_board(config, board)
+        config, _, self.notes = config_from_mmwave_cfg(self.cfg, board=board)
+        self.board = board
+        self.rx_antennas = rx_antennas(self.cfg)
         check_streaming_cfg(self.cfg, config)
         self.config: RadarConfig = config
         self.iq_swap, iq_note = resolve_iq_order(self.cfg, iq_order)
@@ -221,11 +226,6 @@ class Dca1000FrameSource:
         self._sequence_base = 0
         self._next_sequence = 0
         self._last_data = 0      # time.monotonic_ns() of the last data packet
-
-    @staticmethod
-    def _apply_board(config: RadarConfig, board: str) -> RadarConfig:
-        from fmcw_radar.core.config.boards import apply_board
-        return apply_board(config, board)
 
     # ---- life cycle ------------------------------------------------------------------------
     def start(self) -> None:
@@ -421,8 +421,8 @@ class Dca1000FrameSource:
         self._last_stamp = stamp
         sequence = self._sequence_base + assembled.index
         self._next_sequence = sequence + 1
-        samples = decode_dca1000_frames(assembled.data.view('<i2'), self.config,
-                                        self.iq_swap)[0]
+        samples = decode_board_frames(assembled.data.view('<i2'), self.config, self.iq_swap,
+                                      self.board, self.rx_antennas)[0]
         frame = RadarFrame(samples=samples, stamp_ns=stamp, sequence=sequence,
                            missing_bytes=assembled.missing_bytes)
         self.last_arrival_ns = assembled.arrival_ns
@@ -506,6 +506,41 @@ class Dca1000FrameSource:
     def seconds_since_data(self) -> float | None:
         return (time.monotonic_ns() - self._last_data) * 1e-9 if self._last_data else None
 
+    def stats(self) -> SourceStats:
+        """The common counters (frames handed over, incomplete, lost, corrupt, ...) + extras."""
+        assembler = self.assembler.stats
+        counters = self.counters
+        return SourceStats(
+            frames=counters.frames_published, incomplete=assembler.frames_incomplete,
+            lost=assembler.frames_lost,
+            corrupt=counters.malformed_packets + counters.absurd_byte_counts +
+            assembler.out_of_window_packets,
+            connected=self.streaming, reconnects=max(0, counters.starts - 1),
+            open_failures=1 if self.failed and not counters.starts else 0,
+            read_errors=counters.receive_errors, callback_errors=counters.callback_errors,
+            bytes_read=counters.bytes_read, seconds_since_data=self.seconds_since_data(),
+            clock_offset_ns=self.clock.offset_ns, finished=self.finished, failed=self.failed,
+            extras=self.extras())
 
-__all__ = ['DEFAULT_RECEIVE_BUFFER', 'Dca1000Counters', 'Dca1000FrameSource',
+
+def open_dca1000(settings: DriverSettings, context: SourceContext) -> Dca1000FrameSource:
+    """Source-table factory of ``source: dca1000`` (``dca1000.*`` settings).
+
+    Raises
+    ------
+    ConfigError
+        A .cfg that is unreadable, invalid, or that the card cannot stream (before anything
+        starts).
+    """
+    section = settings.dca1000
+    return Dca1000FrameSource(
+        section.cli_config, context.on_frame, cli_port=section.cli_port,
+        cli_baud=section.cli_baud, host_ip=section.host_ip, fpga_ip=section.fpga_ip,
+        config_port=section.config_port, data_port=section.data_port,
+        publish_incomplete=section.publish_incomplete, iq_order=section.iq_order,
+        board=section.board or None, clock_window=settings.clock_window,
+        on_event=context.on_event, clock_ns=context.clock_ns)
+
+
+__all__ = ['DEFAULT_RECEIVE_BUFFER', 'Dca1000Counters', 'Dca1000FrameSource', 'open_dca1000',
            'request_receive_buffer']

@@ -212,6 +212,20 @@ def decode_dca1000_frames(words: np.ndarray, config: RadarConfig, iq_swap: bool 
     return out.reshape(-1, chirps, channels, samples)
 
 
+def decode_board_frames(words: np.ndarray, config: RadarConfig, iq_swap: bool = False,
+                        board: str | None = None,
+                        rx_antennas: tuple[int, ...] | None = None) -> np.ndarray:
+    """:func:`decode_dca1000_frames`, then the board's RX polarity undone (AOP: RX2, RX4).
+
+    The one sample path of ``import`` and the live source, so both give identical frames.
+    """
+    samples = decode_dca1000_frames(words, config, iq_swap)
+    if board:
+        from fmcw_radar.core.config.boards import correct_rx_signs
+        samples = correct_rx_signs(samples, board, len(config.tx_order), rx_antennas)
+    return samples
+
+
 def encode_dca1000_frames(samples: np.ndarray, config: RadarConfig,
                           iq_swap: bool = False) -> np.ndarray:
     """Inverse of :func:`decode_dca1000_frames`: frames of whole counts -> int16 words.
@@ -285,6 +299,7 @@ def check_streaming_cfg(cfg: MmwaveCfg, config: RadarConfig,
 __all__ = ['ACK_LENGTH', 'CARD_MAX_RATE_BPS', 'DATA_HEADER_LENGTH', 'FOOTER', 'HEADER',
            'MAX_BYTE_COUNT', 'MAX_DATA_PAYLOAD', 'SYSTEM_ERROR_BITS', 'Command', 'Dca1000Error',
            'check_streaming_cfg', 'config_fpga_gen_payload', 'config_packet_data_payload',
+           'decode_board_frames',
            'decode_command', 'decode_dca1000_frames', 'describe_system_error', 'encode_ack',
            'encode_command', 'encode_data_packet', 'encode_dca1000_frames', 'fpga_version',
            'frame_bytes', 'frame_values', 'parse_ack', 'parse_data_header']

@@ -254,9 +254,21 @@ def _antenna_layout(tx_bits: list[int], num_rx_enabled: list[int]) -> tuple[dict
              'rx_positions': rx_linear}, note)
 
 
+def rx_antennas(cfg: MmwaveCfg) -> tuple[int, ...]:
+    """The physical RX of each channel (the enabled bits of ``channelCfg``'s RX mask)."""
+    return tuple(_bits(int(cfg.channel[0])))
+
+
 def config_from_mmwave_cfg(cfg: MmwaveCfg | str, source: str = '<cfg>',
-                           name: str = 'dca1000') -> tuple[RadarConfig, bool, list[str]]:
+                           name: str = 'dca1000', board: str | None = None
+                           ) -> tuple[RadarConfig, bool, list[str]]:
     """Derive the RadarConfig of an mmWave CLI configuration.
+
+    ``board`` (a preset of :mod:`fmcw_radar.core.config.boards`: ``iwr6843isk``,
+    ``iwr6843aop``, ``iwr1843boost``, ...) gives the antenna layout; without it the layout is
+    the documented guess of the module notes. Frames of a board with negated receivers (AOP)
+    need :func:`~fmcw_radar.core.config.boards.correct_rx_signs` too (the importer and the live
+    source apply it).
 
     Returns
     -------
@@ -334,6 +346,11 @@ def config_from_mmwave_cfg(cfg: MmwaveCfg | str, source: str = '<cfg>',
     if complex_samples and config.samples_per_chirp % 2:
         raise ConfigError('profileCfg.numAdcSamples', config.samples_per_chirp,
                           'an even count (2-lane I0 I1 Q0 Q1 pairs)', source)
+    if board:
+        from fmcw_radar.core.config.boards import apply_board, get_board
+        preset = get_board(board)
+        config = apply_board(config, preset, rx_antennas=tuple(rx_enabled))
+        layout_note = f'antennas: board {preset.name} ({preset.description})'
     notes = [layout_note, f'TDM slots: TX bits {slot_tx}; RX {rx_enabled}',
              f'effective start {config.start_frequency_hz / 1e9:.6g} GHz = startFreq + slope * '
              'adcStartTime']
@@ -342,4 +359,4 @@ def config_from_mmwave_cfg(cfg: MmwaveCfg | str, source: str = '<cfg>',
 
 __all__ = ['IQ_ORDERS', 'MAX_CFG_BYTES', 'SESSION_COMMANDS', 'IqOrder', 'MmwaveCfg',
            'config_from_mmwave_cfg', 'parse_mmwave_cfg', 'read_mmwave_cfg', 'resolve_cfg_path',
-           'resolve_iq_order', 'sample_swap']
+           'resolve_iq_order', 'rx_antennas', 'sample_swap']

@@ -20,6 +20,7 @@ from fmcw_radar.core.config import RadarConfig
 from fmcw_radar.core.frame import RadarFrame
 from fmcw_radar.core.io.importers.common import Recording, RecordingError
 from fmcw_radar.core.protocol.dca1000 import (
+    decode_board_frames,
     decode_dca1000_frames,
     encode_dca1000_frames,
 )
@@ -31,6 +32,7 @@ from fmcw_radar.core.protocol.mmwave_cfg import (
     parse_mmwave_cfg,
     read_mmwave_cfg,
     resolve_iq_order,
+    rx_antennas,
 )
 
 #: Largest capture (bytes) and most frames: bounds on untrusted files.
@@ -55,11 +57,13 @@ def write_dca1000_capture(path: str | os.PathLike[str], frames: list[RadarFrame]
 
 
 def iter_dca1000_frames(path: str | os.PathLike[str], config: RadarConfig, *,
-                        start_ns: int = 0, iq_swap: bool = False, batch_frames: int = 16
+                        start_ns: int = 0, iq_swap: bool = False, batch_frames: int = 16,
+                        board: str | None = None, rx_antennas: tuple[int, ...] | None = None
                         ) -> Iterator[RadarFrame]:
     """Yield the complete frames of a capture, reading ``batch_frames`` frames at a time.
 
-    A trailing partial frame is not yielded (see :func:`load_dca1000_capture`).
+    A trailing partial frame is not yielded (see :func:`load_dca1000_capture`). ``board``
+    undoes that board's RX polarity (``rx_antennas``: the physical RX of each channel).
     """
     path = Path(path)
     frame_bytes = stream_frame_bytes(config)
@@ -74,7 +78,8 @@ def iter_dca1000_frames(path: str | os.PathLike[str], config: RadarConfig, *,
             data = stream.read(batch * frame_bytes)
             if len(data) != batch * frame_bytes:
                 raise RecordingError(f'{path}: file shrank while reading (frame {first})')
-            samples = decode_dca1000_frames(np.frombuffer(data, dtype='<i2'), config, iq_swap)
+            samples = decode_board_frames(np.frombuffer(data, dtype='<i2'), config, iq_swap,
+                                          board, rx_antennas)
             for offset in range(batch):
                 index = first + offset
                 yield RadarFrame(samples=samples[offset],
@@ -106,7 +111,7 @@ def frame_count_warning(cfg: MmwaveCfg, config: RadarConfig, size: int) -> str |
 
 def load_dca1000_capture(bin_path: str | os.PathLike[str], cfg_path: str | os.PathLike[str], *,
                          start_ns: int = 0, iq_order: str = 'auto', strict: bool = False,
-                         load: bool = True) -> Recording:
+                         load: bool = True, board: str | None = None) -> Recording:
     """Load a DCA1000 capture and its mmWave CLI configuration.
 
     Parameters
@@ -127,6 +132,10 @@ def load_dca1000_capture(bin_path: str | os.PathLike[str], cfg_path: str | os.Pa
     load : bool
         Read every frame into ``Recording.frames`` (default). False leaves ``frames`` empty and
         streams them from the file when the recording is iterated (long captures).
+    board : str, optional
+        Antenna layout preset (``iwr6843isk``, ``iwr6843aop``, ``iwr1843boost``,
+        ``awr1843boost``; :mod:`fmcw_radar.core.config.boards`), its RX polarity undone in the
+        samples. None: the layout guessed from the .cfg (docs/recordings.md).
 
     Returns
     -------
@@ -150,7 +159,7 @@ def load_dca1000_capture(bin_path: str | os.PathLike[str], cfg_path: str | os.Pa
     if not cfg_path.is_file():
         raise RecordingError(f'{cfg_path}: cannot read (no such file)')
     cfg = read_mmwave_cfg(str(cfg_path))
-    config, _, notes = config_from_mmwave_cfg(cfg)
+    config, _, notes = config_from_mmwave_cfg(cfg, board=board)
     iq_swap, iq_note = resolve_iq_order(cfg, iq_order)
     if config.complex_samples:
         notes.append(iq_note)
@@ -177,7 +186,8 @@ def load_dca1000_capture(bin_path: str | os.PathLike[str], cfg_path: str | os.Pa
     if complete > MAX_FRAMES:
         raise RecordingError(f'{bin_path}: {complete} frames, at most {MAX_FRAMES} accepted')
     def stream() -> Iterator[RadarFrame]:
-        return iter_dca1000_frames(bin_path, config, start_ns=start_ns, iq_swap=iq_swap)
+        return iter_dca1000_frames(bin_path, config, start_ns=start_ns, iq_swap=iq_swap,
+                                   board=board, rx_antennas=rx_antennas(cfg))
 
     frames = list(stream()) if load else []
     encoding = '16SC2' if config.complex_samples else '16SC1'
