@@ -119,7 +119,7 @@ class FrameAssembler:
         self.resync_packets = max(1, resync_packets)
         self.stats = AssemblerStats()
         self._ring = np.zeros(self.ring_bytes, np.uint8)
-        self._view = memoryview(self._ring)
+        self._view = self._ring.data
         self.epoch = 0
         self._reset(0)
 

@@ -293,8 +293,9 @@ class Dca1000Emulator:
         self._threads = []
         for sock in (self._config_socket, self._data_socket):
             sock.close()
-        if getattr(self, 'pty', None) is not None:
-            self.pty.close()
+        pty = getattr(self, 'pty', None)      # None when __init__ failed before it
+        if pty is not None:
+            pty.close()
         if self._record is not None:
             self._record.close()
             self._record = None
