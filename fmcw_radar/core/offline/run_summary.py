@@ -47,9 +47,11 @@ def track_lines(tracks: dict[int, evaluate.TrackSeries], truths: list[BagTruth],
         error = evaluate.motion_error(track, truths, config.chirp_start_times_s,
                                       velocity_window_s=velocity_window_s) \
             if truths and config is not None else None
+        # A recorder may have missed the range message of the first sample.
+        ranges = track.range_m[np.isfinite(track.range_m)]
+        start = f'{ranges[0]:.3f} m' if ranges.size else 'unknown'
         text = (f'    track {track_id}: {track.times_s.size} samples over '
-                f'{track.times_s[-1] - track.times_s[0]:.2f} s from range '
-                f'{track.range_m[0]:.3f} m, moved '
+                f'{track.times_s[-1] - track.times_s[0]:.2f} s from range {start}, moved '
                 f'{(track.displacement_m[-1] - track.displacement_m[0]) * 1e3:+.3f} mm')
         if error is not None:
             velocity = 'n/a (track shorter than the window)' \
