@@ -186,9 +186,10 @@ def run(args: argparse.Namespace) -> int:
     truth_bag: Path | None = None
     if reason is None:
         started = time.monotonic()
-        with ProcessGroup(out / 'logs', demo_environment(), cwd=out) as group:
+        env = demo_environment()
+        with ProcessGroup(out / 'logs', env, cwd=out) as group:
             print(f'demo: running driver_node, imaging_node, tracking_node and record for '
-                  f'{args.duration:g} s (ROS_DOMAIN_ID={group.env["ROS_DOMAIN_ID"]})',
+                  f'{args.duration:g} s (ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]})',
                   file=sys.stderr)
             source_bag = run_live(out, scenario_path, args.duration, group, notes)
         if source_bag is not None:
