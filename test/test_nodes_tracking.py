@@ -159,3 +159,26 @@ def test_mismatched_frames_are_skipped_and_reported(graph, simulated) -> None:
     publish_paced(graph, node, namespace, config, frames[:1])
     wait_until(lambda: len(displacement) == config.chirps_per_frame, 10.0, 'samples again')
     assert node.mismatch is None
+
+
+def test_publishers_of_every_expected_track_exist_before_any_frame(graph) -> None:
+    """``ros2 topic echo`` finds the outputs at start-up: track 0 and track_<k> up to the
+    tracks the parameters ask for; a parameter update asking for more adds theirs."""
+    namespace = unique_namespace('tracking_eager')
+    node = start_node(graph, namespace, **{'tracking.max_tracks': 3})
+
+    def published(topic: str) -> bool:
+        return any(info.node_name == node.get_name()
+                   for info in graph.harness.get_publishers_info_by_topic(topic))
+
+    names = ('displacement', 'velocity', 'target_range')
+    expected = [f'{namespace}/{prefix}{name}' for prefix in ('', 'track_1/', 'track_2/')
+                for name in names]
+    wait_until(lambda: all(published(topic) for topic in expected), 10.0, 'the publishers')
+    assert node.frames_processed == 0
+    assert not published(f'{namespace}/track_3/displacement')
+    result = node.set_parameters([Parameter('tracking.initial_ranges_m',
+                                            value=[1.0, 2.0, 3.0, 4.0])])[0]
+    assert result.successful, result.reason
+    wait_until(lambda: all(published(f'{namespace}/track_3/{name}') for name in names), 10.0,
+               'the fourth track')
