@@ -8,9 +8,17 @@
       range_window: hann
       # range FFT points K (0: samples per chirp); must be >= samples per chirp
       range_fft_size: 0
-      # subtract the mean over chirps per range bin (paper eq 8); false keeps walls and parked
-      # cars
-      remove_static_clutter: true
+      # static clutter removal: 'chirp_mean' subtracts each frame's mean over chirps (paper eq
+      # 8; also removes anything slower than its cut-off speed); 'background' subtracts a slow
+      # average over frames (keeps breathing people and movers, removes walls); 'none'; 'auto':
+      # chirp_mean when its cut-off speed is at most clutter_min_speed_mps, else background
+      clutter_removal: auto
+      # slowest radial speed chirp_mean removal must keep (its -3 dB cut-off): auto picks
+      # background above it, and an explicit chirp_mean warns
+      clutter_min_speed_mps: 0.1
+      # time constant of the background average (clutter_removal background); the first frames
+      # use the mean of the frames so far
+      background_time_constant_s: 5.0
       # range profile: 'log' = 20 lg sum |x| (paper eq 9), 'square_law' = sum |x|^2
       range_detector: log
       # CFAR over range bins
@@ -36,6 +44,13 @@
       min_range_m: 0.2
       # farthest range reported (0: the maximum the sampling holds)
       max_range_m: 0.0
+      # range resolution cells above DC never reported (DC offset and coupling leakage; scaled
+      # by range_fft_size / samples_per_chirp)
+      range_guard_near_bins: 2
+      # range resolution cells below the top of a complex range FFT never reported (they wrap
+      # around to DC: negative beat frequencies of the DC leakage); real samples have no such
+      # bins
+      range_guard_far_bins: 2
       # most detected range bins processed per frame (the strongest are kept)
       max_range_bins: 64
       # azimuth field of view, centred on boresight
@@ -101,5 +116,8 @@
       doppler_dynamic_range_db: 20.0
       # Doppler FFT points over chirps (0: 4 x chirps per frame, next power of two)
       doppler_fft_size: 0
+      # compute the range-Doppler map (dB, after clutter removal) with every frame:
+      # ImagingResult.range_doppler, the imaging node's range_doppler topic
+      range_doppler_map: false
       # keep the coarse and fine spectra in the result (for plots)
       return_spectra: false

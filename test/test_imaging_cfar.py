@@ -16,6 +16,9 @@ from fmcw_radar.core.imaging.cfar import (
     reduced_2d_cfar,
 )
 
+# Numpy warnings (overflow, invalid, divide) from the imaging code fail the test (issue 12).
+pytestmark = pytest.mark.filterwarnings('error::RuntimeWarning')
+
 
 def test_closed_form_thresholds_match_the_reference_example() -> None:
     # REFERENCE C: N = 16 (8 per side), Pfa = 1e-4.

@@ -18,6 +18,9 @@ from fmcw_radar.core.imaging.estimators import (
 from fmcw_radar.core.imaging.estimators.features import hermitian_features
 from fmcw_radar.core.imaging.steering import dictionary
 
+# Numpy warnings (overflow, invalid, divide) from the imaging code fail the test (issue 12).
+pytestmark = pytest.mark.filterwarnings('error::RuntimeWarning')
+
 
 @pytest.fixture(scope='module')
 def config():

@@ -17,6 +17,9 @@ from fmcw_radar.core.imaging.estimators import Capon, Music
 from fmcw_radar.core.imaging.resolution import two_sources_resolved
 from fmcw_radar.core.simulation import Noise, Scenario, Simulator, Target
 
+# Numpy warnings (overflow, invalid, divide) from the imaging code fail the test (issue 12).
+pytestmark = pytest.mark.filterwarnings('error::RuntimeWarning')
+
 TABLE2_AZIMUTH_DEG = (2.865, 5.322)
 TABLE2_ELEVATION_DEG = -3.111
 TABLE2_RANGE_M = 5.05
@@ -217,7 +220,7 @@ def test_static_clutter_removal_can_be_switched_off(config) -> None:
     wall = Target(range_m=3.0, azimuth_deg=-15.0, elevation_deg=0.0, velocity_mps=0.0)
     samples = frame([wall], seed=1)
     assert len(ImagingPipeline(config).process(samples).points) == 0
-    kept = ImagingPipeline(config, ImagingParams(remove_static_clutter=False)).process(samples)
+    kept = ImagingPipeline(config, ImagingParams(clutter_removal='none')).process(samples)
     assert len(kept.points) == 1
     assert abs(kept.points['range'][0] - 3.0) <= 0.05
     assert abs(kept.points['velocity'][0]) <= config.velocity_resolution_mps
@@ -237,7 +240,7 @@ def test_bad_frames_raise_imaging_error_and_count(config) -> None:
     bad[3, 2, 1] = np.nan
     with pytest.raises(ImagingError, match='NaN'):
         pipe.process(bad)
-    with pytest.raises(ImagingError, match='complex_samples'):
+    with pytest.raises(ImagingError, match='real samples'):
         pipe.process(good.real.astype(np.float32))
     with pytest.raises(ImagingError, match='numpy array'):
         pipe.process(good.tolist())

@@ -16,6 +16,9 @@ from fmcw_radar.core.imaging.range_processing import (
 )
 from fmcw_radar.core.simulation import Noise, Scenario, Simulator, Target
 
+# Numpy warnings (overflow, invalid, divide) from the imaging code fail the test (issue 12).
+pytestmark = pytest.mark.filterwarnings('error::RuntimeWarning')
+
 
 @pytest.fixture(scope='module')
 def config():

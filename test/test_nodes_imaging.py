@@ -21,12 +21,12 @@ from ros_harness import (
     unique_namespace,
     wait_until,
 )
-from sensor_msgs.msg import PointCloud2
+from sensor_msgs.msg import Image, PointCloud2
 
 from fmcw_radar.core.imaging import POINT_DTYPE, ImagingParams, ImagingPipeline
 from fmcw_radar.core.pointcloud import FLOAT32
 from fmcw_radar.core.simulation import Noise, Scenario, Simulator, Target
-from fmcw_radar.nodes.diagnostics import ERROR, OK, level_of
+from fmcw_radar.nodes.diagnostics import ERROR, OK, WARN, level_of
 from fmcw_radar.nodes.imaging_node import ImagingNode
 from fmcw_radar.nodes.messages import cloud_to_points, stamp_to_ns
 
@@ -86,6 +86,74 @@ def test_point_clouds_match_the_core_pipeline_and_the_targets(graph, simulated) 
                 params.coarse_azimuth_step_rad
             assert abs(best['elevation'] - math.radians(target.elevation_deg)) < \
                 params.coarse_elevation_step_rad
+
+
+def test_range_doppler_topic_is_off_by_default_and_carries_the_pipeline_map(
+        graph, simulated) -> None:
+    """imaging.range_doppler_map publishes ``range_doppler``: 32FC1 dB, range bins as rows,
+    Doppler as columns, the core pipeline's map; without it nothing is published there."""
+    config, frames = simulated
+    plain = unique_namespace('imaging_no_map')
+    start_node(graph, plain)
+    quiet = graph.collect(Image, f'{plain}/range_doppler')
+    plain_clouds = graph.collect(PointCloud2, f'{plain}/points')
+    namespace = unique_namespace('imaging_map')
+    start_node(graph, namespace, **{'imaging.range_doppler_map': True})
+    maps = graph.collect(Image, f'{namespace}/range_doppler')
+    clouds = graph.collect(PointCloud2, f'{namespace}/points')
+    graph.publish_frames(plain, config, frames[:2], period_s=0.15)
+    graph.publish_frames(namespace, config, frames[:2], period_s=0.15)
+    wait_until(lambda: len(maps) == 2 and len(clouds) == 2 and len(plain_clouds) == 2, 15.0,
+               'two maps and clouds')
+    assert len(quiet) == 0
+    pipeline = ImagingPipeline(config, ImagingParams(range_doppler_map=True))
+    for message, frame in zip(maps.snapshot(), frames[:2], strict=True):
+        expected = pipeline.process(frame.samples).range_doppler
+        assert message.encoding == '32FC1' and message.is_bigendian == 0
+        assert (message.height, message.width) == expected.shape == (
+            config.samples_per_chirp, pipeline.doppler_fft_size)
+        assert message.step == message.width * 4
+        assert stamp_to_ns(message.header.stamp) == frame.stamp_ns
+        assert message.header.frame_id == 'radar_link'
+        values = np.frombuffer(bytes(message.data), dtype='<f4').reshape(expected.shape)
+        np.testing.assert_array_equal(values, expected)
+        # The targets are where they should be: the strongest cell of their range row sits
+        # within one Doppler resolution cell of their velocity (clutter removal notches zero
+        # Doppler, which pushes the peak of these slow movers outwards).
+        step = config.wavelength_m / (2 * pipeline.doppler_fft_size * config.chirp_loop_s)
+        for target in TARGETS:
+            row = int(round(target.range_m / pipeline.bin_spacing_m))
+            column = int(np.argmax(values[row]))
+            assert abs((column - message.width // 2) * step - target.velocity_mps) <= \
+                config.velocity_resolution_mps
+
+
+def test_chirp_mean_with_too_few_chirps_warns_once_in_the_log_and_diagnostics(graph) -> None:
+    """With 4 chirps per frame chirp_mean keeps nothing slower than ~2 m/s: logged once and
+    held as a WARN in diagnostics, with the resolved mode shown; auto picks background."""
+    namespace = unique_namespace('imaging_clutter')
+    logs = graph.collect(Log, '/rosout', 100)
+    node = start_node(graph, namespace, **{'imaging.clutter_removal': 'chirp_mean'})
+    config = small_60ghz_config(chirps=4)
+    frames = [Simulator(Scenario(radar=config, num_frames=2, seed=3, targets=TARGETS),
+                        config).frame(i) for i in range(2)]
+    clouds = graph.collect(PointCloud2, f'{namespace}/points')
+    graph.publish_frames(namespace, config, frames, period_s=0.1)
+    wait_until(lambda: len(clouds) == 2, 15.0, 'two clouds')
+    status = node.diagnostics.status()
+    values = {kv.key: kv.value for kv in status.values}
+    assert values['clutter_removal'] == 'chirp_mean'
+    assert float(values['chirp_mean_cutoff_mps']) > 1.0
+    assert level_of(status) == WARN and 'chirp_mean' in status.message
+    time.sleep(0.3)
+    warned = [log for log in logs.snapshot() if log.name.endswith(node.get_name())
+              and 'clutter_removal chirp_mean' in log.msg]
+    assert len(warned) == 1, [log.msg for log in warned]
+    result = node.set_parameters([Parameter('imaging.clutter_removal', value='auto')])[0]
+    assert result.successful, result.reason
+    values = {kv.key: kv.value for kv in node.diagnostics.status().values}
+    assert values['clutter_removal'] == 'background'
+    assert level_of(node.diagnostics.status()) != WARN
 
 
 def test_parameter_update_applies_between_frames_and_bad_updates_are_rejected(

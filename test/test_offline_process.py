@@ -96,7 +96,8 @@ def test_clouds_hold_the_targets(imaging_run: tuple[Path, Path, Path]) -> None:
 
 def test_plots_written(imaging_run: tuple[Path, Path, Path]) -> None:
     _, _, plots = imaging_run
-    for name in ('point_cloud.png', 'range_profile.png', 'angle_spectra.png'):
+    for name in ('point_cloud.png', 'range_profile.png', 'range_doppler.png',
+                 'angle_spectra.png'):
         path = plots / name
         assert path.is_file() and path.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n', name
         assert path.stat().st_size > 10_000

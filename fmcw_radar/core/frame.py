@@ -64,21 +64,58 @@ class RadarFrame:
         return self.stamp_ns * 1e-9 + offsets
 
     def check(self, config: RadarConfig) -> None:
-        """Raise FrameError unless shape, dtype and values agree with ``config``."""
+        """Raise FrameError unless shape, dtype and values agree with ``config``
+        (:func:`check_samples`)."""
         check_samples(self.samples, config)
 
 
-def check_samples(samples: np.ndarray, config: RadarConfig) -> None:
-    """Raise FrameError unless ``samples`` has the configured shape, kind and finite values."""
+def check_samples(samples: Any, config: RadarConfig) -> np.ndarray:
+    """The one frame validator: shape, sample kind and finite values against ``config``.
+
+    Every consumer of frames (the decoders here, the imaging pipeline, the tracker, the
+    driver) validates through this function, once per frame, and gets :class:`FrameError`.
+
+    Parameters
+    ----------
+    samples : ndarray, shape ``config.frame_shape``
+        Complex samples for an I/Q front end, real ones otherwise, of any numeric dtype.
+    config : RadarConfig
+
+    Returns
+    -------
+    ndarray, shape ``config.frame_shape``
+        ``complex64`` (I/Q) or ``float32`` (real): the samples, cast without a copy when
+        they already have that dtype.
+
+    Raises
+    ------
+    FrameError
+        Not a numeric array, wrong shape, complex where real is configured or the reverse,
+        or NaN / infinite values (also values beyond float32, which become infinite).
+    """
+    if not isinstance(samples, np.ndarray):
+        raise FrameError(f'frame samples must be a numpy array, got {type(samples).__name__}')
     if samples.shape != config.frame_shape:
         raise FrameError(f'frame shape {samples.shape} differs from the configured '
                          f'(chirps, channels, samples) = {config.frame_shape}')
+    if not (np.issubdtype(samples.dtype, np.number) and samples.dtype.kind != 'm'):
+        raise FrameError(f'frame samples have non-numeric dtype {samples.dtype}')
     if np.iscomplexobj(samples) != config.complex_samples:
         kind = 'complex' if np.iscomplexobj(samples) else 'real'
         want = 'complex' if config.complex_samples else 'real'
-        raise FrameError(f'frame holds {kind} samples, the configuration says {want}')
-    if not np.all(np.isfinite(samples)):
-        raise FrameError(f'frame holds {int(np.sum(~np.isfinite(samples)))} non-finite samples')
+        raise FrameError(f'frame holds {kind} samples ({samples.dtype}), the configuration '
+                         f'says {want}')
+    dtype = np.complex64 if config.complex_samples else np.float32
+    with np.errstate(over='ignore', invalid='ignore'):  # out of float32 range -> inf, refused
+        samples = samples.astype(dtype, copy=False)
+    # On the float32 view of complex64 the test is 4x faster than on complex numbers.
+    values = samples.view(np.float32) if dtype == np.complex64 and \
+        samples.flags.c_contiguous else samples
+    if not np.isfinite(values).all():
+        bad = int(np.count_nonzero(~np.isfinite(samples)))
+        raise FrameError(f'frame holds {bad} non-finite samples (NaN, infinite, or beyond '
+                         f'float32)')
+    return samples
 
 
 class ImageLike(Protocol):
@@ -195,6 +232,4 @@ def image_to_samples(image: ImageLike, config: RadarConfig) -> np.ndarray:
         samples = floats.view(np.complex64).reshape(chirps, num_channels, width)
     else:
         samples = floats.reshape(chirps, num_channels, width)
-    if not np.all(np.isfinite(samples)):
-        raise FrameError(f'frame holds {int(np.sum(~np.isfinite(samples)))} non-finite samples')
-    return samples
+    return check_samples(samples, config)

@@ -7,11 +7,16 @@ Topics (relative, so that a namespace separates radars)::
     points   sensor_msgs/PointCloud2   out  system default QoS; fields x, y, z, range, azimuth,
                                             elevation, intensity, velocity, snr (float32);
                                             stamp and frame id of the frame
+    range_doppler  sensor_msgs/Image   out  only with imaging.range_doppler_map: 32FC1, dB;
+                                            height = range bins (row 0 at DC), width =
+                                            Doppler bins (zero velocity at column width / 2)
 
 Parameters: every field of :class:`fmcw_radar.core.imaging.ImagingParams` as ``imaging.<field>``
 (``--params-file config/imaging.yaml``), updatable at run time: an update builds a new pipeline
 and is applied between two frames; one that fails validation is rejected with the reason and
-the old settings stay. Plus ``radar_config``, ``frame_id`` and ``qos.*``
+the old settings stay; a new pipeline starts its clutter background afresh. A setting that works
+against the frames (``clutter_removal: chirp_mean`` with too few chirps) is logged once as a
+warning and held in diagnostics. Plus ``radar_config``, ``frame_id`` and ``qos.*``
 (:mod:`fmcw_radar.nodes.frame_input`, :mod:`fmcw_radar.nodes.qos`).
 """
 
@@ -19,13 +24,14 @@ from __future__ import annotations
 
 from typing import Any
 
-from sensor_msgs.msg import PointCloud2
+from sensor_msgs.msg import Image, PointCloud2
 
 from fmcw_radar.core.config import RadarConfig
 from fmcw_radar.core.frame import RadarFrame
 from fmcw_radar.core.imaging import ImagingParams, ImagingPipeline
+from fmcw_radar.nodes.diagnostics import WARN
 from fmcw_radar.nodes.frame_input import FrameConsumerNode, run_node
-from fmcw_radar.nodes.messages import points_to_cloud
+from fmcw_radar.nodes.messages import map_to_image, points_to_cloud
 from fmcw_radar.nodes.parameters import SectionParameters
 
 
@@ -40,6 +46,8 @@ class ImagingNode(FrameConsumerNode[ImagingPipeline]):
         self.params: SectionParameters[ImagingParams] = SectionParameters(
             self, ImagingParams, 'imaging', on_change=self._on_params)
         self.points_publisher = self.create_publisher(PointCloud2, 'points', self.qos.publisher)
+        self.range_doppler_publisher = self.create_publisher(Image, 'range_doppler',
+                                                             self.qos.publisher)
         self.start()
 
     def create_processor(self, config: RadarConfig) -> ImagingPipeline:
@@ -55,14 +63,28 @@ class ImagingNode(FrameConsumerNode[ImagingPipeline]):
         # What the array measures: a linear one gives azimuth-only points (elevation 0).
         self.diagnostics.set_value('angles', pipeline.angle_support.angles)
         self.diagnostics.set_value('array', pipeline.angle_support.kind)
+        # The clutter removal in use; its warnings logged once per new pipeline.
+        self.diagnostics.set_value('clutter_removal', pipeline.clutter_mode)
+        self.diagnostics.set_value('chirp_mean_cutoff_mps', pipeline.chirp_mean_cutoff_mps)
+        if pipeline.warnings:
+            text = '; '.join(pipeline.warnings)
+            self.diagnostics.set_condition('clutter', WARN, text)
+            self.get_logger().warning(text)
+        else:
+            self.diagnostics.clear_condition('clutter')
         return pipeline
 
     def process_frame(self, processor: ImagingPipeline, frame: RadarFrame, frame_id: str) -> int:
-        result = processor.process(frame.samples)
+        result = processor.process(frame.samples, checked=True)  # checked when decoded
         self.points_publisher.publish(points_to_cloud(result.points, frame.stamp_ns, frame_id))
+        published = 1
+        if result.range_doppler is not None:
+            self.range_doppler_publisher.publish(map_to_image(result.range_doppler,
+                                                              frame.stamp_ns, frame_id))
+            published += 1
         self.diagnostics.set_value('points_last_frame', int(result.points.size))
         self.diagnostics.set_value('cfar_detections_last_frame', int(len(result.detected_bins)))
-        return 1
+        return published
 
 
 def main(args: list[str] | None = None) -> int:

@@ -91,6 +91,20 @@ def image_to_frame(message: Image, config: RadarConfig, sequence: int = 0) -> Ra
                       sequence=sequence)
 
 
+def map_to_image(values: np.ndarray, stamp_ns: int, frame_id: str) -> Image:
+    """``sensor_msgs/Image`` ``32FC1`` of a 2D float map (row 0 first, little-endian).
+
+    Used for the range-Doppler map: ``height`` = rows (range bins), ``width`` = columns
+    (Doppler bins).
+    """
+    rows, columns = values.shape
+    data = np.ascontiguousarray(values, dtype='<f4')
+    message = Image(header=header(stamp_ns, frame_id), height=rows, width=columns,
+                    encoding='32FC1', is_bigendian=0, step=columns * 4)
+    message.data = byte_array(data.reshape(-1).view(np.uint8))
+    return message
+
+
 def config_to_message(config: RadarConfig) -> String:
     """``std_msgs/String`` holding the configuration as YAML (one ``radar`` section)."""
     return String(data=radar_config_to_yaml(config))

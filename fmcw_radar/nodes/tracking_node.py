@@ -148,7 +148,7 @@ class TrackingNode(FrameConsumerNode[Tracker]):
         return keep
 
     def process_frame(self, processor: Tracker, frame: RadarFrame, frame_id: str) -> int:
-        outputs: list[TrackOutput] = processor.update(frame)
+        outputs: list[TrackOutput] = processor.update(frame, checked=True)
         published = 0
         problems = []
         seen: set[int] = set()

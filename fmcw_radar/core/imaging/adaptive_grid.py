@@ -69,6 +69,11 @@ class AngleDetections:
     fine_points: np.ndarray
 
 
+#: Fine peaks per bin, in units of max_points_per_bin, that go into the merge (a bound on its
+#: pairwise work and memory).
+PEAK_CANDIDATES = 4
+
+
 def box_maximum(bordered: np.ndarray) -> np.ndarray:
     """3 x 3 maxima of ``(B, E + 2, A + 2)`` values >= 0 with a zero border: ``(B, E, A)``.
 
@@ -287,6 +292,13 @@ class AdaptiveGridImager:
         bins = point_bins[is_peak]
         rows, cols = np.divmod(points[is_peak], fine_shape[1])
         power = point_power[is_peak]
+        # The merge compares every pair of peaks: bound them per bin (a flat spectrum, e.g. of
+        # a frame with one live channel, has a "peak" at every point). The strongest
+        # PEAK_CANDIDATES x max_points_per_bin of a bin hold every peak that can suppress
+        # them, so the points reported are the same whenever that many survive.
+        strongest = rank_within_bins(bins, power) < PEAK_CANDIDATES * params.max_points_per_bin
+        bins, rows, cols, power = bins[strongest], rows[strongest], cols[strongest], \
+            power[strongest]
         keep = merge_close_peaks(bins, rows, cols, power, params.merge_elevation_cells,
                                  params.merge_azimuth_cells)
         bins, rows, cols = bins[keep], rows[keep], cols[keep]

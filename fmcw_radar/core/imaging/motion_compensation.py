@@ -65,8 +65,18 @@ def doppler_fft_size(chirps: int, requested: int = 0) -> int:
     return 1 << int(np.ceil(np.log2(4 * chirps)))
 
 
+def doppler_window(chirps: int) -> np.ndarray:
+    """Hann window over ``chirps`` chirps without its zero end points, float32, (M,).
+
+    ``hann(M + 2)[1:-1]`` (MATLAB's ``hanning``): numpy's ``hanning(M)`` is zero at both
+    ends, which wastes two chirps and is all zeros for M <= 2 (a frame of two chirps would have
+    no Doppler at all); for one chirp it is ``[1]``.
+    """
+    return np.hanning(chirps + 2)[1:-1].astype(np.float32)
+
+
 def doppler_power(snapshots: np.ndarray, fft_size: int) -> np.ndarray:
-    """Hann-windowed Doppler power over chirps, summed over channels.
+    """Hann-windowed (:func:`doppler_window`) Doppler power over chirps, summed over channels.
 
     Parameters
     ----------
@@ -77,9 +87,10 @@ def doppler_power(snapshots: np.ndarray, fft_size: int) -> np.ndarray:
     -------
     ndarray, shape (..., F), float64; bin ``f`` is ``f / (F T_loop)`` cycles/s (wrapped).
     """
-    window = np.hanning(snapshots.shape[-1]).astype(np.float32)
+    window = doppler_window(snapshots.shape[-1])
     spectrum = np.fft.fft(snapshots * window, n=fft_size, axis=-1)
-    return np.asarray(np.sum(np.abs(spectrum) ** 2, axis=-2, dtype=np.float64))
+    magnitude = np.abs(spectrum).astype(np.float64)  # squared in float32 it could overflow
+    return np.einsum('...lf,...lf->...f', magnitude, magnitude)
 
 
 def refined_phase_rate(power: np.ndarray, peak: np.ndarray,

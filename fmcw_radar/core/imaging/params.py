@@ -15,6 +15,7 @@ from fmcw_radar.core.config import ConfigError, spec
 
 CfarKind = Literal['ca', 'caso', 'cago', 'os']
 EstimatorName = Literal['samv2', 'samv1', 'samv0', 'iaa', 'capon', 'music', 'bartlett']
+ClutterMode = Literal['auto', 'none', 'chirp_mean', 'background']
 WindowName = Literal['hann', 'hamming', 'blackman', 'rectangular']
 
 #: Largest range-FFT size and number of range bins processed per frame (bounds on work).
@@ -32,9 +33,19 @@ class ImagingParams:
     range_fft_size: int = field(default=0, metadata=spec(
         'range FFT points K (0: samples per chirp); must be >= samples per chirp', min=0,
         max=MAX_RANGE_FFT_SIZE))
-    remove_static_clutter: bool = field(default=True, metadata=spec(
-        'subtract the mean over chirps per range bin (paper eq 8); false keeps walls and '
-        'parked cars'))
+    clutter_removal: ClutterMode = field(default='auto', metadata=spec(
+        "static clutter removal: 'chirp_mean' subtracts each frame's mean over chirps (paper "
+        "eq 8; also removes anything slower than its cut-off speed); 'background' subtracts a "
+        "slow average over frames (keeps breathing people and movers, removes walls); 'none'; "
+        "'auto': chirp_mean when its cut-off speed is at most clutter_min_speed_mps, else "
+        'background'))
+    clutter_min_speed_mps: float = field(default=0.1, metadata=spec(
+        'slowest radial speed chirp_mean removal must keep (its -3 dB cut-off): auto picks '
+        'background above it, and an explicit chirp_mean warns', gt=0.0, max=100.0,
+        unit='m/s'))
+    background_time_constant_s: float = field(default=5.0, metadata=spec(
+        'time constant of the background average (clutter_removal background); the first '
+        'frames use the mean of the frames so far', gt=0.0, max=3600.0, unit='s'))
     range_detector: Literal['log', 'square_law'] = field(default='log', metadata=spec(
         "range profile: 'log' = 20 lg sum |x| (paper eq 9), 'square_law' = sum |x|^2"))
     range_cfar_kind: CfarKind = field(default='caso', metadata=spec(
@@ -61,6 +72,13 @@ class ImagingParams:
         'nearest range reported (skips DC and antenna coupling)', min=0.0, unit='m'))
     max_range_m: float = field(default=0.0, metadata=spec(
         'farthest range reported (0: the maximum the sampling holds)', min=0.0, unit='m'))
+    range_guard_near_bins: int = field(default=2, metadata=spec(
+        'range resolution cells above DC never reported (DC offset and coupling leakage; '
+        'scaled by range_fft_size / samples_per_chirp)', min=0, max=64))
+    range_guard_far_bins: int = field(default=2, metadata=spec(
+        'range resolution cells below the top of a complex range FFT never reported (they '
+        'wrap around to DC: negative beat frequencies of the DC leakage); real samples have '
+        'no such bins', min=0, max=64))
     max_range_bins: int = field(default=64, metadata=spec(
         'most detected range bins processed per frame (the strongest are kept)', min=1,
         max=MAX_RANGE_BINS))
@@ -149,6 +167,9 @@ class ImagingParams:
         max=65536))
 
     # ---- outputs ------------------------------------------------------------------------
+    range_doppler_map: bool = field(default=False, metadata=spec(
+        'compute the range-Doppler map (dB, after clutter removal) with every frame: '
+        'ImagingResult.range_doppler, the imaging node\'s range_doppler topic'))
     return_spectra: bool = field(default=False, metadata=spec(
         'keep the coarse and fine spectra in the result (for plots)'))
 

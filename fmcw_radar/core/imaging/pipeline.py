@@ -6,22 +6,35 @@
 
 Everything that depends only on the configuration (windows, dictionaries, CFAR thresholds,
 slot offsets) is computed once in the constructor; ``process`` is batched over the detected
-range bins.
+range bins. The one piece of state across frames is the background of
+``clutter_removal: background`` (:class:`~fmcw_radar.core.imaging.clutter.BackgroundRemoval`).
+
+Numerics: each frame is multiplied by a power of two that brings its largest magnitude into
+[0.5, 1) (exact in floating point) and every output is scaled back, so that no stage can
+overflow or lose the small eigenvalues SAMV needs, whatever the input's units.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from fmcw_radar.core.config import ConfigError, RadarConfig
+from fmcw_radar.core.frame import FrameError, check_samples
 from fmcw_radar.core.imaging.adaptive_grid import AdaptiveGridImager, AngleDetections
 from fmcw_radar.core.imaging.cfar import (
     Cfar,
     calibrate_integrated_square_law,
     calibrate_log_offsets,
+)
+from fmcw_radar.core.imaging.clutter import (
+    BackgroundRemoval,
+    chirp_mean_cutoff_mps,
+    clutter_warning,
+    resolve_clutter_mode,
 )
 from fmcw_radar.core.imaging.motion_compensation import (
     compensate_tdm_components,
@@ -42,9 +55,9 @@ from fmcw_radar.core.imaging.range_processing import (
     remove_static_clutter,
 )
 
-
-class ImagingError(ValueError):
-    """A frame the pipeline cannot process (wrong shape or type, non-finite samples)."""
+#: The error of a frame the pipeline cannot process: the same class as FrameError (one frame
+#: validator, :func:`fmcw_radar.core.frame.check_samples`); the name is kept for callers.
+ImagingError = FrameError
 
 
 @dataclass
@@ -67,7 +80,15 @@ class ImagingResult:
     noise_power : ndarray, shape (B,)
         Noise power per channel per chirp estimated in each bin.
     angles : AngleDetections
-        Per-point lattice indices and, when asked for, the spectra.
+        Per-point lattice indices and, when asked for, the spectra (in the frame's normalised
+        units: ``angles.power`` and the spectra are ``noise_power``'s units times
+        ``1 / scale^2``).
+    range_doppler : ndarray, shape (K, F), float32, or None
+        With ``range_doppler_map``: 10 lg of the Doppler power after clutter removal, summed
+        over channels (:func:`range_doppler_map`); rows are range bins (row 0 at DC), columns
+        Doppler bins with zero velocity at column F / 2 and velocity increasing to the right.
+    scale : float
+        The power of two the frame was multiplied by before processing.
     timings_s : dict
         Wall time of each stage.
     """
@@ -80,6 +101,8 @@ class ImagingResult:
     doppler_components: np.ndarray
     noise_power: np.ndarray
     angles: AngleDetections
+    range_doppler: np.ndarray | None = None
+    scale: float = 1.0
     timings_s: dict[str, float] = field(default_factory=dict)
 
 
@@ -93,13 +116,18 @@ class AngleInputs:
         As in :class:`ImagingResult`.
     detected_bins : ndarray of int, shape (B,)
     snapshots : ndarray, shape (B, L, M), complex
-        Range-FFT snapshots of the detected bins over chirps, TDM-compensated when enabled.
+        Range-FFT snapshots of the detected bins over chirps, TDM-compensated when enabled, in
+        the frame's normalised units (the samples times ``scale``).
     phase_rate : ndarray, shape (B,)
         Doppler phase rate of the strongest component of each bin, rad/s.
     doppler_components : ndarray of int, shape (B,)
         Doppler components of each bin, each TDM-compensated with its own phase rate.
     covariances : ndarray, shape (B, L, L), complex64
-        Sample covariances ``Y Y^H / M`` (paper eq 19).
+        Sample covariances ``Y Y^H / M`` (paper eq 19), normalised units.
+    scale : float
+        Power of two the frame's samples were multiplied by.
+    range_doppler : ndarray, shape (K, F), float32, or None
+        As in :class:`ImagingResult`.
     timings_s : dict
         Wall time of the ``range`` and ``doppler`` stages.
     """
@@ -111,6 +139,8 @@ class AngleInputs:
     phase_rate: np.ndarray
     doppler_components: np.ndarray
     covariances: np.ndarray
+    scale: float = 1.0
+    range_doppler: np.ndarray | None = None
     timings_s: dict[str, float] = field(default_factory=dict)
 
 
@@ -126,6 +156,16 @@ class ImagingPipeline:
     ----------
     counters : dict
         ``frames``, ``rejected_frames`` (bad input), ``points``.
+    clutter_mode : str
+        The clutter removal in use (``auto`` resolved to ``chirp_mean`` or ``background``).
+    chirp_mean_cutoff_mps : float
+        Radial speed below which chirp-mean removal takes over half a mover's power with this
+        frame shape (``inf`` for one chirp per TX slot).
+    warnings : tuple of str
+        Settings that work against the scene (an explicit ``chirp_mean`` whose cut-off is
+        above ``clutter_min_speed_mps``): for the caller to log once and show.
+    background : BackgroundRemoval or None
+        The state of ``background`` removal (reset with :meth:`reset`).
     """
 
     def __init__(self, config: RadarConfig, params: ImagingParams | None = None) -> None:
@@ -146,7 +186,7 @@ class ImagingPipeline:
         self.bin_spacing_m = float(self.bin_ranges_m[1] - self.bin_ranges_m[0])
         max_range = params.max_range_m or np.inf
         self.range_gate = (self.bin_ranges_m >= params.min_range_m) & (
-            self.bin_ranges_m <= max_range)
+            self.bin_ranges_m <= max_range) & ~self._leakage_guard(num_bins)
         self.range_cfar = self._range_cfar()
         self.imager = AdaptiveGridImager(config, params)
         #: The angles this virtual array measures (a linear array: azimuth only, elevation 0).
@@ -155,6 +195,34 @@ class ImagingPipeline:
         self.doppler_fft_size = doppler_fft_size(config.chirps_per_frame,
                                                  params.doppler_fft_size)
         self.counters = {'frames': 0, 'rejected_frames': 0, 'points': 0}
+        self.chirp_mean_cutoff_mps = chirp_mean_cutoff_mps(config)
+        self.clutter_mode = resolve_clutter_mode(params.clutter_removal, config,
+                                                 params.clutter_min_speed_mps)
+        warning = clutter_warning(self.clutter_mode, config, params.clutter_min_speed_mps)
+        self.warnings: tuple[str, ...] = (warning,) if warning else ()
+        self.background = BackgroundRemoval(params.background_time_constant_s,
+                                            config.frame_period_s) \
+            if self.clutter_mode == 'background' else None
+
+    def reset(self) -> None:
+        """Forget the state kept across frames (the clutter background)."""
+        if self.background is not None:
+            self.background.reset()
+
+    def _leakage_guard(self, num_bins: int) -> np.ndarray:
+        """Bins next to DC that are never reported: near range, and the top of a complex FFT.
+
+        The guards are in range resolution cells (bins of an N-point FFT), so that a
+        zero-padded FFT guards the same ranges. With complex samples the top bins are the
+        negative beat frequencies next to DC (the FFT wraps around): a DC offset or coupling
+        tone leaks into both ends; real samples keep only positive frequencies.
+        """
+        zoom = self.fft_size / self.config.samples_per_chirp
+        index = np.arange(num_bins)
+        guard = index <= self.params.range_guard_near_bins * zoom
+        if self.config.complex_samples and self.params.range_guard_far_bins:
+            guard |= index >= num_bins - self.params.range_guard_far_bins * zoom
+        return guard
 
     def _range_cfar(self) -> Cfar:
         """Range CFAR with its Pfa calibrated for the integrated statistic of this radar."""
@@ -176,33 +244,48 @@ class ImagingPipeline:
 
     # ---- stages -------------------------------------------------------------------------
     def check_samples(self, samples: np.ndarray) -> np.ndarray:
-        """Validate a frame's samples; raise ImagingError naming what is wrong."""
-        if not isinstance(samples, np.ndarray):
-            raise ImagingError(f'samples must be a numpy array, got {type(samples).__name__}')
-        if samples.shape != self.config.frame_shape:
-            raise ImagingError(f'samples have shape {samples.shape}, the configuration needs '
-                               f'{self.config.frame_shape} (chirps, channels, samples)')
-        if self.config.complex_samples != np.iscomplexobj(samples):
-            raise ImagingError(f'samples are {samples.dtype}, the configuration has '
-                               f'complex_samples={self.config.complex_samples}')
-        if not np.issubdtype(samples.dtype, np.number):
-            raise ImagingError(f'samples have non-numeric dtype {samples.dtype}')
-        samples = samples.astype(np.complex64 if self.config.complex_samples else np.float32,
-                                 copy=False)
-        # After the cast (a value beyond float32 becomes inf, and is rejected); on the float32
-        # view of complex64 the test is 4x faster than on complex numbers.
-        values = samples.view(np.float32) if samples.flags.c_contiguous and \
-            samples.dtype == np.complex64 else samples
-        if not np.isfinite(values).all():
-            raise ImagingError('samples contain NaN or infinite values')
-        return samples
+        """Validate a frame's samples (:func:`fmcw_radar.core.frame.check_samples`).
 
-    def range_stage(self, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                        np.ndarray]:
-        """Range FFT, clutter removal, profile, CFAR: (spectrum, profile, threshold, bins)."""
-        spectrum = range_fft(samples, self.window, self.fft_size, self.config.complex_samples)
-        if self.params.remove_static_clutter:
+        Raises
+        ------
+        FrameError
+            Naming what is wrong (also importable as ``ImagingError``).
+        """
+        return check_samples(samples, self.config)
+
+    @staticmethod
+    def frame_scale(samples: np.ndarray) -> float:
+        """The power of two that brings the frame's largest magnitude into [0.5, 1).
+
+        Multiplying by a power of two is exact, so the processed numbers are the absolute ones
+        scaled, without overflow (float32 inputs up to 3.4e38 through FFTs and squares) or
+        underflow (covariances of very small inputs); 1 for an all-zero frame.
+        """
+        values = samples.view(np.float32) if samples.dtype == np.complex64 and \
+            samples.flags.c_contiguous else samples
+        peak = float(np.max(np.abs(values))) if values.size else 0.0
+        if not peak > 0.0:
+            return 1.0
+        return math.ldexp(1.0, -math.frexp(peak)[1])
+
+    def range_stage(self, samples: np.ndarray, scale: float = 1.0) -> tuple[
+            np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Range FFT, clutter removal, profile, CFAR: (spectrum, profile, threshold, bins).
+
+        ``samples`` are validated; ``scale`` (a power of two, :meth:`frame_scale`) multiplies
+        them before the FFT. The spectrum is in those scaled units, the profile and threshold
+        too (dB offset by ``20 lg scale`` for the log detector, times ``scale^2`` for
+        square-law). Advances the clutter background when there is one.
+        """
+        # Folded into the window; beyond 2^+-60 (inputs near the float32 limits) in double
+        # precision, where window * scale could leave the float32 range.
+        window = self.window * np.float32(scale) if 2.0**-60 <= scale <= 2.0**60 else \
+            self.window.astype(np.float64) * scale
+        spectrum = range_fft(samples, window, self.fft_size, self.config.complex_samples)
+        if self.clutter_mode == 'chirp_mean':
             spectrum = remove_static_clutter(spectrum)
+        elif self.background is not None:
+            spectrum = self.background.remove(spectrum, scale)
         profile = integrate_noncoherent(spectrum, self.params.range_detector)
         detected, threshold = self.range_cfar.detect(profile)
         detected &= self.range_gate
@@ -216,25 +299,36 @@ class ImagingPipeline:
             bins = np.sort(bins[strongest[: self.params.max_range_bins]])
         return spectrum, profile, threshold, bins
 
-    def process(self, samples: np.ndarray) -> ImagingResult:
+    def _unscale_profile(self, values: np.ndarray, scale: float) -> np.ndarray:
+        """A profile or threshold from scaled units back to the frame's own (float64)."""
+        if self.params.range_detector == 'log':
+            return values - 20.0 * math.log10(scale)
+        return values / (scale * scale)
+
+    def process(self, samples: np.ndarray, *, checked: bool = False) -> ImagingResult:
         """Point cloud of one frame.
 
         Parameters
         ----------
         samples : ndarray, shape (M, L, N)
             complex64 (or float32 for real front ends), in the configuration's channel order.
+        checked : bool
+            The samples already passed :func:`fmcw_radar.core.frame.check_samples` against
+            this configuration (a frame decoded by ``image_to_samples`` has): not checked
+            again.
 
         Raises
         ------
-        ImagingError
+        FrameError
             For a frame of the wrong shape or type or with non-finite samples (counted in
             ``counters['rejected_frames']``).
         """
-        try:
-            samples = self.check_samples(samples)
-        except ImagingError:
-            self.counters['rejected_frames'] += 1
-            raise
+        if not checked:
+            try:
+                samples = self.check_samples(samples)
+            except FrameError:
+                self.counters['rejected_frames'] += 1
+                raise
         start = time.perf_counter()
         inputs = self._angle_inputs(samples)
         tick = time.perf_counter()
@@ -244,27 +338,33 @@ class ImagingPipeline:
         timings['angles'] = time.perf_counter() - tick
         tick = time.perf_counter()
         points = self._points(inputs.snapshots, inputs.range_profile, inputs.detected_bins,
-                              angles)
+                              angles, inputs.scale)
         timings['points'] = time.perf_counter() - tick
         timings['total'] = time.perf_counter() - start
         self.counters['frames'] += 1
         self.counters['points'] += len(points)
+        power_scale = inputs.scale * inputs.scale
         return ImagingResult(
-            points=points, range_profile=inputs.range_profile, threshold=inputs.threshold,
+            points=points, range_profile=self._unscale_profile(inputs.range_profile,
+                                                               inputs.scale),
+            threshold=self._unscale_profile(inputs.threshold, inputs.scale),
             detected_bins=inputs.detected_bins,
             bin_velocity=velocity_from_phase_rate(inputs.phase_rate, self.config.wavelength_m),
             doppler_components=inputs.doppler_components,
-            noise_power=angles.noise_power, angles=angles, timings_s=timings)
+            noise_power=angles.noise_power.astype(np.float64) / power_scale, angles=angles,
+            range_doppler=inputs.range_doppler, scale=inputs.scale, timings_s=timings)
 
     def angle_inputs(self, samples: np.ndarray) -> AngleInputs:
         """Everything before angle estimation: range stage, Doppler, TDM compensation.
 
         The covariances are exactly what :meth:`process` hands its angle stage
-        (``self.imager.image``), for timing or replacing that stage.
+        (``self.imager.image``), for timing or replacing that stage. The profile and
+        threshold are in the frame's normalised units (``scale``). Advances the clutter
+        background like :meth:`process`.
 
         Raises
         ------
-        ImagingError
+        FrameError
             As :meth:`process` (not counted).
         """
         return self._angle_inputs(self.check_samples(samples))
@@ -273,9 +373,15 @@ class ImagingPipeline:
         """:meth:`angle_inputs` on validated samples."""
         timings: dict[str, float] = {}
         start = time.perf_counter()
-        spectrum, profile, threshold, bins = self.range_stage(samples)
+        scale = self.frame_scale(samples)
+        spectrum, profile, threshold, bins = self.range_stage(samples, scale)
         snapshots = np.ascontiguousarray(np.transpose(spectrum[:, :, bins], (2, 1, 0)))
         timings['range'] = time.perf_counter() - start
+        range_doppler = None
+        if self.params.range_doppler_map:
+            tick = time.perf_counter()
+            range_doppler = range_doppler_map(spectrum, self.doppler_fft_size, scale)
+            timings['range_doppler'] = time.perf_counter() - tick
         tick = time.perf_counter()
         components = np.zeros(len(bins), dtype=int)
         if len(bins):
@@ -296,11 +402,16 @@ class ImagingPipeline:
         return AngleInputs(range_profile=profile, threshold=threshold, detected_bins=bins,
                            snapshots=snapshots, phase_rate=phase_rate,
                            doppler_components=components,
-                           covariances=covariances.astype(np.complex64), timings_s=timings)
+                           covariances=covariances.astype(np.complex64), scale=scale,
+                           range_doppler=range_doppler, timings_s=timings)
 
     def _points(self, snapshots: np.ndarray, profile: np.ndarray, bins: np.ndarray,
-                angles: AngleDetections) -> np.ndarray:
-        """Ranges, velocities, intensities and SNRs of the detected points."""
+                angles: AngleDetections, scale: float) -> np.ndarray:
+        """Ranges, velocities, intensities and SNRs of the detected points.
+
+        Intensities are in the frame's own units: ``angles.power`` (normalised) less
+        ``20 lg scale``.
+        """
         count = len(angles.bin_index)
         if count == 0:
             return make_points(*(np.zeros(0),) * 6)
@@ -324,7 +435,37 @@ class ImagingPipeline:
         velocity = point_velocities(snapshots, steering, self.config.chirp_loop_s,
                                     self.config.wavelength_m, self.doppler_fft_size)
         velocity = velocity[angles.bin_index, slot]
-        power = np.maximum(angles.power, np.finfo(np.float32).tiny)
+        power = np.maximum(angles.power, np.finfo(np.float32).tiny).astype(np.float64)
         noise = np.maximum(angles.noise_power[angles.bin_index], np.finfo(np.float32).tiny)
-        return make_points(range_m, angles.azimuth_rad, angles.elevation_rad,
-                           10 * np.log10(power), velocity, 10 * np.log10(power / noise))
+        intensity = 10 * np.log10(power) - 20 * math.log10(scale)
+        return make_points(range_m, angles.azimuth_rad, angles.elevation_rad, intensity,
+                           velocity, 10 * np.log10(power / noise))
+
+
+def range_doppler_map(spectrum: np.ndarray, fft_size: int, scale: float = 1.0) -> np.ndarray:
+    """Range-Doppler power map in dB: rows range bins, columns Doppler (zero at the centre).
+
+    Parameters
+    ----------
+    spectrum : ndarray, shape (M, L, K), complex
+        Range spectrum over chirps and channels (after clutter removal), in units of
+        ``scale`` times the frame's own.
+    fft_size : int
+        Doppler FFT points F (:func:`doppler_fft_size`).
+    scale : float
+        Factor of the spectrum's units; the map is in the frame's own units.
+
+    Returns
+    -------
+    ndarray, shape (K, F), float32
+        ``10 lg`` of the Hann-windowed Doppler power summed over channels
+        (:func:`doppler_power`); column ``f`` holds velocity
+        ``(f - F / 2) lambda / (2 F T_loop)`` (positive receding). Cells with no power are
+        floored 200 dB below the map's peak (an all-zero map is -400 dB), so the image holds
+        finite values only.
+    """
+    power = np.fft.fftshift(doppler_power(np.transpose(spectrum, (2, 1, 0)), fft_size),
+                            axes=-1)
+    floor = max(float(power.max(initial=0.0)) * 1e-20, 1e-40)
+    return (10 * np.log10(np.maximum(power, floor)) - 20 * math.log10(scale)).astype(
+        np.float32)

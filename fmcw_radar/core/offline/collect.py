@@ -61,6 +61,7 @@ class PlotCollector:
         self.detail_frame: RadarFrame | None = None
         self.detail_index = -1
         self.detail_rank: tuple[int, int] = (-1, 0)
+        self.detail_background: Any = None
         self.tracks: dict[int, TrackSeries] = {}
         self.trajectory: list[np.ndarray] = []
         self.trajectory_count = 0
@@ -82,8 +83,13 @@ class PlotCollector:
             self.truth_chirp_velocities.append(
                 (stamp_ns, msgs.array_from_float64_message(message)))
 
-    def add_imaging(self, index: int, frame: RadarFrame, result: Any) -> None:
-        """Keep a frame's points; remember the frame for the detail views if it is the best."""
+    def add_imaging(self, index: int, frame: RadarFrame, result: Any,
+                    background: Any = None) -> None:
+        """Keep a frame's points; remember the frame for the detail views if it is the best.
+
+        ``background`` is the pipeline's clutter background before this frame (a copy, or
+        None), so that the detail views re-image the frame as the run saw it.
+        """
         points = result.points
         if self.start_s is None:
             self.start_s = frame.stamp_ns * 1e-9
@@ -97,6 +103,7 @@ class PlotCollector:
             self.detail_rank = rank
             self.detail_frame = frame
             self.detail_index = index
+            self.detail_background = background
 
     def add_tracking(self, frame: RadarFrame, outputs: list[Any], tracker: Any) -> None:
         """Keep the valid samples of each track and the tracked bin's I/Q trajectory."""
@@ -190,7 +197,8 @@ class PlotCollector:
                 title='Point cloud, all frames'))
         if pipeline is not None and self.detail_frame is not None:
             written += render_imaging_detail(pipeline, self.detail_frame, self.detail_index,
-                                             directory, self.truth_points(self.detail_index))
+                                             directory, self.truth_points(self.detail_index),
+                                             self.detail_background)
         if self.trajectory:
             iq = np.concatenate(self.trajectory)
             conic, center = ellipse_parts(self.ellipse)
@@ -239,16 +247,27 @@ def ellipse_parts(ellipse: Any) -> tuple[np.ndarray | None, tuple[float, float] 
 
 
 def render_imaging_detail(pipeline: Any, frame: RadarFrame, index: int, directory: Path,
-                          truth: np.ndarray | None) -> list[Path]:
-    """Re-image one frame with the spectra kept; draw its range profile and angle spectra.
+                          truth: np.ndarray | None, background: Any = None) -> list[Path]:
+    """Re-image one frame with the spectra kept; draw its range profile, range-Doppler map and
+    angle spectra.
 
-    The angle spectra are those of the frame's range bin with the most points (the strongest
-    such bin on a tie); the truth drawn on them is every target within one range bin of it.
+    ``background`` is the clutter background the run had before this frame (None: none, or
+    the frame's own chirp mean for ``background`` removal). The angle spectra are those of
+    the frame's range bin with the most points (the strongest such bin on a tie); the truth
+    drawn on them is every target within one range bin of it.
     """
-    params = dataclasses.replace(pipeline.params, return_spectra=True)
+    params = dataclasses.replace(pipeline.params, return_spectra=True, range_doppler_map=True)
     detail = type(pipeline)(pipeline.config, params)
+    if background is not None and detail.background is not None:
+        detail.background = background.copy()
     result = detail.process(frame.samples)
     written = []
+    config = detail.config
+    written.append(plots.plot_range_doppler(
+        result.range_doppler, np.asarray(detail.bin_ranges_m, dtype=float),
+        config.wavelength_m / (2 * detail.doppler_fft_size * config.chirp_loop_s),
+        directory / 'range_doppler.png',
+        title=f'Range-Doppler map after {detail.clutter_mode} clutter removal, frame {index}'))
     profile = np.asarray(result.range_profile, dtype=float)
     range_m = np.asarray(detail.bin_ranges_m, dtype=float)[:profile.size]
     truth_ranges = truth['range'].tolist() if truth is not None else []

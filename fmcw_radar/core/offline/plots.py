@@ -6,6 +6,8 @@ or a ROS graph. The figures follow the two papers:
 - :func:`plot_point_cloud`: top (x-y) and side (x-z) views of the point cloud, REP 103 axes;
 - :func:`plot_range_profile`: the non-coherently integrated range profile with the CFAR
   threshold and the detected bins (imaging paper eq 9-10);
+- :func:`plot_range_doppler`: the range-Doppler map after clutter removal (the imaging node's
+  ``range_doppler`` topic);
 - :func:`plot_angle_spectra`: coarse and fine 2D angle spectra with the detections (imaging paper
   Fig 6-7);
 - :func:`plot_etbf_trajectory`: the I/Q trajectory of the tracked bin with its fitted ellipse
@@ -192,6 +194,42 @@ def plot_range_profile(range_m: np.ndarray, profile_db: np.ndarray, threshold_db
     axis.set_title(title)
     axis.grid(True, alpha=0.3)
     axis.legend(loc='upper right')
+    figure.tight_layout()
+    return _save(figure, path)
+
+
+def plot_range_doppler(map_db: np.ndarray, range_m: np.ndarray, velocity_step_mps: float,
+                       path: str | os.PathLike[str], *, dynamic_range_db: float = 60.0,
+                       title: str = 'Range-Doppler map') -> Path:
+    """The range-Doppler map of one frame (the imaging node's ``range_doppler`` image).
+
+    Parameters
+    ----------
+    map_db : ndarray, shape (K, F)
+        ``ImagingResult.range_doppler``: rows range bins, columns Doppler bins with zero
+        velocity at column F / 2.
+    range_m : ndarray, shape (K,)
+        Range of each row (m).
+    velocity_step_mps : float
+        Velocity of one Doppler column, ``lambda / (2 F T_loop)`` (m/s).
+    dynamic_range_db : float
+        Colour scale from the peak down to this far below it.
+    """
+    map_db = np.asarray(map_db, dtype=float)
+    range_m = np.asarray(range_m, dtype=float)
+    columns = map_db.shape[1]
+    velocity = (np.arange(columns) - columns // 2) * velocity_step_mps
+    half_bin = 0.5 * (range_m[1] - range_m[0]) if range_m.size > 1 else 0.5
+    extent = (velocity[0] - velocity_step_mps / 2, velocity[-1] + velocity_step_mps / 2,
+              range_m[0] - half_bin, range_m[-1] + half_bin)
+    peak = float(np.max(map_db)) if map_db.size else 0.0
+    figure, axis = plt.subplots(figsize=(7, 5.6))
+    image = axis.imshow(map_db, origin='lower', aspect='auto', extent=extent, cmap='viridis',
+                        vmin=peak - dynamic_range_db, vmax=peak, interpolation='nearest')
+    axis.set_xlabel('radial velocity (m/s, receding +)')
+    axis.set_ylabel('range (m)')
+    axis.set_title(title)
+    figure.colorbar(image, ax=axis, label='power (dB)')
     figure.tight_layout()
     return _save(figure, path)
 

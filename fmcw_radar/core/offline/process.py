@@ -488,6 +488,8 @@ class _Run:
             if support.kind != 'planar':
                 notes.append(f'imaging: a {support.kind} virtual array measures '
                              f'{support.angles} only; the other angle of every point is 0')
+            notes.append(f'imaging clutter removal: {self.pipeline.clutter_mode}')
+            notes.extend(f'warning: {warning}' for warning in self.pipeline.warnings)
         elif options.image:
             notes.append(f'imaging skipped: the configuration has {self.config.num_virtual} '
                          'virtual channel (needs more than one)')
@@ -525,7 +527,10 @@ class _Run:
     def _image(self, pipeline: ImagingPipeline, writer: BagWriter, item: FrameMessage) -> None:
         frame = item.frame
         start = time.perf_counter()
-        result = pipeline.process(frame.samples)
+        # The background before this frame, should the plots re-image it.
+        background = pipeline.background.copy() \
+            if self.collector is not None and pipeline.background is not None else None
+        result = pipeline.process(frame.samples, checked=True)  # checked when decoded
         self.summary.imaging_s.append(time.perf_counter() - start)
         writer.write_message(TOPIC_POINTS, msgs.POINTCLOUD2, frame.stamp_ns,
                              msgs.pointcloud_message(result.points, frame.stamp_ns,
@@ -534,11 +539,11 @@ class _Run:
         written[TOPIC_POINTS] = written.get(TOPIC_POINTS, 0) + 1
         self.summary.points_per_frame.append(int(result.points.size))
         if self.collector is not None:
-            self.collector.add_imaging(item.index, frame, result)
+            self.collector.add_imaging(item.index, frame, result, background)
 
     def _track(self, tracker: Tracker, writer: BagWriter, item: FrameMessage) -> None:
         start = time.perf_counter()
-        outputs = tracker.update(item.frame)
+        outputs = tracker.update(item.frame, checked=True)
         self.summary.tracking_s.append(time.perf_counter() - start)
         for output in outputs:
             if int(output.channel) != self.first_channel:

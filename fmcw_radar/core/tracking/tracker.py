@@ -110,13 +110,16 @@ class Tracker:
         """The candidates of the last automatic selection."""
         return list(self._candidates)
 
-    def update(self, frame: RadarFrame) -> list[TrackOutput]:
+    def update(self, frame: RadarFrame, *, checked: bool = False) -> list[TrackOutput]:
         """Process one frame.
 
         Parameters
         ----------
         frame : RadarFrame
             Samples shaped ``config.frame_shape``.
+        checked : bool
+            The samples already passed :func:`fmcw_radar.core.frame.check_samples` against
+            this configuration (a frame decoded from a message has): not checked again.
 
         Returns
         -------
@@ -130,7 +133,8 @@ class Tracker:
         FrameError
             A frame that does not match the configuration (shape, kind, non-finite values).
         """
-        frame.check(self.config)
+        if not checked:
+            frame.check(self.config)
         self.frames_seen += 1
         samples = frame.samples
         chirp_times = frame.chirp_times_s(self.config) + self.measurement_delay_s  # (M, tx)

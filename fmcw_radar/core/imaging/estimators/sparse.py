@@ -177,9 +177,12 @@ class Samv(Estimator):
         """
         if self.relaxation == 1.0:
             return np.ones(len(covariances), dtype=np.float32)
-        eigenvalues = np.linalg.eigvalsh(covariances)
-        smallest = np.maximum(eigenvalues[:, 0], 1e-30)
-        snr_db = 10 * np.log10(np.maximum(eigenvalues.mean(axis=1) - smallest, 1e-30) / smallest)
+        # A rank-deficient covariance (fewer chirps than channels) has a smallest eigenvalue
+        # near zero and the ratio would overflow: a difference of logarithms instead.
+        eigenvalues = np.linalg.eigvalsh(covariances).astype(np.float64)
+        smallest = np.maximum(eigenvalues[:, 0], 1e-300)
+        snr_db = 10 * (np.log10(np.maximum(eigenvalues.mean(axis=1) - smallest, 1e-300))
+                       - np.log10(smallest))
         weight = np.clip((35.0 - snr_db) / 10.0, 0.0, 1.0)
         return (1.0 + (self.relaxation - 1.0) * weight).astype(np.float32)
 
