@@ -66,13 +66,17 @@ def doppler_fft_size(chirps: int, requested: int = 0) -> int:
 
 
 def doppler_window(chirps: int) -> np.ndarray:
-    """Hann window over ``chirps`` chirps without its zero end points, float32, (M,).
+    """Hann window over ``chirps`` chirps, float32, (M,), that never vanishes for few chirps.
 
-    ``hann(M + 2)[1:-1]`` (MATLAB's ``hanning``): numpy's ``hanning(M)`` is zero at both
-    ends, which wastes two chirps and is all zeros for M <= 2 (a frame of two chirps would have
-    no Doppler at all); for one chirp it is ``[1]``.
+    numpy's ``hanning(M)`` is zero at both ends: all zeros for M <= 2 (a frame of two chirps
+    would have no Doppler at all) and a single chirp for M = 3. Below 8 chirps the window is
+    ``hann(M + 2)[1:-1]`` (MATLAB's ``hanning``, no zero end points; ``[1]`` for one chirp);
+    from 8 on numpy's (the two zero end points cost little, and the TDM figures were
+    measured with it).
     """
-    return np.hanning(chirps + 2)[1:-1].astype(np.float32)
+    if chirps < 8:
+        return np.hanning(chirps + 2)[1:-1].astype(np.float32)
+    return np.hanning(chirps).astype(np.float32)
 
 
 def doppler_power(snapshots: np.ndarray, fft_size: int) -> np.ndarray:
@@ -89,8 +93,8 @@ def doppler_power(snapshots: np.ndarray, fft_size: int) -> np.ndarray:
     """
     window = doppler_window(snapshots.shape[-1])
     spectrum = np.fft.fft(snapshots * window, n=fft_size, axis=-1)
-    magnitude = np.abs(spectrum).astype(np.float64)  # squared in float32 it could overflow
-    return np.einsum('...lf,...lf->...f', magnitude, magnitude)
+    # The frame is normalised (pipeline.frame_scale), so the float32 square cannot overflow.
+    return np.asarray(np.sum(np.abs(spectrum) ** 2, axis=-2, dtype=np.float64))
 
 
 def refined_phase_rate(power: np.ndarray, peak: np.ndarray,

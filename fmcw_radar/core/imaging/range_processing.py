@@ -52,13 +52,8 @@ def range_fft(samples: np.ndarray, window: np.ndarray, fft_size: int,
 
 
 def remove_static_clutter(spectrum: np.ndarray) -> np.ndarray:
-    """Subtract the mean over chirps (axis 0) from every bin and channel (paper eq 8).
-
-    The mean is accumulated in double precision: identical chirps then leave exactly zero
-    (a float32 sum leaves a rounding residue that the range CFAR reports as targets).
-    """
-    mean = spectrum.mean(axis=0, keepdims=True, dtype=np.complex128).astype(spectrum.dtype)
-    return spectrum - mean
+    """Subtract the mean over chirps (axis 0) from every bin and channel (paper eq 8)."""
+    return spectrum - spectrum.mean(axis=0, keepdims=True)
 
 
 def integrate_noncoherent(spectrum: np.ndarray, detector: str) -> np.ndarray:
