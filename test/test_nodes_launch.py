@@ -27,6 +27,7 @@ LAUNCH = REPO_ROOT / 'launch'
 REQUIRED = {
     'radar_sim.launch.py': {'driver_node', 'imaging_node', 'tracking_node'},
     'radar_serial.launch.py': {'driver_node', 'imaging_node', 'tracking_node'},
+    'radar_dca1000.launch.py': {'driver_node', 'imaging_node', 'tracking_node'},
     'imaging.launch.py': {'imaging_node'},
     'tracking.launch.py': {'tracking_node'},
 }
@@ -79,7 +80,10 @@ def test_launch_file_parses_and_references_what_exists(name: str) -> None:
         assert {'imaging_params', 'tracking_params', 'frame_id', 'publish_tf'} <= arguments
 
 
-@pytest.mark.parametrize('name', ['radar_sim.launch.py', 'radar_serial.launch.py'])
+FULL_PIPELINES = ['radar_sim.launch.py', 'radar_serial.launch.py', 'radar_dca1000.launch.py']
+
+
+@pytest.mark.parametrize('name', FULL_PIPELINES)
 def test_driver_parameters_exist(name: str) -> None:
     tree = ast.parse((LAUNCH / name).read_text())
     driver = next(n for n in calls(tree, 'Node')
@@ -92,7 +96,7 @@ def test_driver_parameters_exist(name: str) -> None:
     assert not names & set(DEPRECATED_NAMES), 'launch files use the section names'
 
 
-@pytest.mark.parametrize('name', ['radar_sim.launch.py', 'radar_serial.launch.py'])
+@pytest.mark.parametrize('name', FULL_PIPELINES)
 def test_rviz_argument_starts_rviz2_with_the_installed_view(name: str) -> None:
     tree = ast.parse((LAUNCH / name).read_text())
     declared = {constant(c.args[0]): constant(keyword(c, 'default_value'))
@@ -157,6 +161,22 @@ def test_default_scenario_exists() -> None:
     # The launch file and a plain `ros2 run fmcw_radar driver_node` stream the same scene
     # (the one that tracks: test_default_scenario.py).
     assert scenario == DriverSettings().simulator.scenario == DEFAULT_SCENARIO
+
+
+def test_dca1000_launch_arguments_are_the_issue_s_and_their_defaults_the_settings() -> None:
+    from fmcw_radar.core.device.settings import Dca1000Settings
+    from fmcw_radar.core.protocol.mmwave_cfg import read_mmwave_cfg
+
+    tree = ast.parse((LAUNCH / 'radar_dca1000.launch.py').read_text())
+    declared = {constant(c.args[0]): constant(keyword(c, 'default_value'))
+                for c in calls(tree, 'DeclareLaunchArgument')}
+    defaults = Dca1000Settings()
+    for name in ('cli_baud', 'host_ip', 'fpga_ip', 'config_port', 'data_port',
+                 'publish_incomplete', 'iq_order', 'board'):
+        assert declared[name] == str(getattr(defaults, name)).lower() or \
+            declared[name] == str(getattr(defaults, name)), name
+    # The default .cfg is shipped and resolvable by name.
+    assert read_mmwave_cfg(declared['cli_config']).commands
 
 
 def test_every_launch_file_is_checked() -> None:

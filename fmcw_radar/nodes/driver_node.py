@@ -4,6 +4,9 @@ Topics (relative, so that a namespace separates radars)::
 
     frames        sensor_msgs/Image        out  system default QoS (REP 2003); docs/raw-frames.md
     config        std_msgs/String (YAML)   out  reliable, transient local, depth 1
+    frames_incomplete  std_msgs/Header     out  the header (stamp, frame_id) of every frame
+                  published zero-filled because bytes of it never arrived (dca1000 with
+                  publish_incomplete); a consumer matches it to ``frames`` by stamp
     /diagnostics  diagnostic_msgs/DiagnosticArray: frame rate, frames, incomplete, lost and
                   corrupt counts, reconnects, link state, the source's own counters
 
@@ -31,8 +34,9 @@ import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
-from std_msgs.msg import String
+from std_msgs.msg import Header, String
 
 from fmcw_radar.core.config import build
 from fmcw_radar.core.device import SourceStats, open_source
@@ -45,9 +49,11 @@ from fmcw_radar.core.device.settings import (
 from fmcw_radar.core.frame import FrameError, RadarFrame
 from fmcw_radar.nodes.diagnostics import ERROR, WARN, DiagnosticsPublisher
 from fmcw_radar.nodes.frame_input import run_node
-from fmcw_radar.nodes.messages import config_to_message, frame_to_image
+from fmcw_radar.nodes.messages import config_to_message, frame_to_image, header
 from fmcw_radar.nodes.parameters import parameter_specs
 from fmcw_radar.nodes.qos import declare_qos_parameters
+
+RELIABLE = ReliabilityPolicy.RELIABLE
 
 
 def declare_driver_settings(node: Node) -> tuple[DriverSettings, list[str]]:
@@ -84,6 +90,9 @@ class DriverNode(Node):
         qos = declare_qos_parameters(self)
         self.frames_publisher = self.create_publisher(Image, 'frames', qos.publisher)
         self.config_publisher = self.create_publisher(String, 'config', qos.config)
+        # Reliable, volatile: a consumer must not miss that a frame is zero-filled.
+        self.incomplete_publisher = self.create_publisher(
+            Header, 'frames_incomplete', QoSProfile(depth=10, reliability=RELIABLE))
         settings = self.settings
         self.source = open_source(settings, self._publish, on_event=self._on_event,
                                   clock_ns=self._clock_ns)
@@ -141,6 +150,9 @@ class DriverNode(Node):
                                       throttle_duration_sec=5.0)
             return
         try:
+            if frame.missing_bytes:
+                self.incomplete_publisher.publish(header(frame.stamp_ns,
+                                                         self.settings.frame_id))
             self.frames_publisher.publish(message)
         except RCLError:
             if not self.context.ok():

@@ -1,0 +1,115 @@
+"""Full radar pipeline on a TI radar + DCA1000EVM: driver_node -> imaging_node + tracking_node.
+
+    ros2 launch fmcw_radar radar_dca1000.launch.py cli_port:=/dev/ttyUSB0 \
+        cli_config:=iwr6843isk_dca1000 board:=iwr6843isk namespace:=radar_front
+
+The driver sends ``cli_config`` (a .cfg path, or the name of one in share/fmcw_radar/config/
+mmwave) to the radar's CLI port, drives the card over UDP (``host_ip`` must be this computer's
+address on the card's Ethernet link) and publishes the frames as int16 counts (16SC2) and the
+radar configuration derived from the .cfg, latched on <namespace>/config. ``cli_port:=''``
+leaves the radar to another tool (mmWave Studio): only the card is driven. Try it without
+hardware against ``fmcw-radar emulate --device dca1000 --cfg ... --link /tmp/radar_cli``
+(docs/driver.md). ``rviz:=true`` opens rviz2 on the point cloud.
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
+from launch_ros.substitutions import FindPackageShare
+
+PACKAGE = 'fmcw_radar'
+POSE = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
+
+
+def generate_launch_description() -> LaunchDescription:
+    config = PathJoinSubstitution([FindPackageShare(PACKAGE), 'config'])
+    namespace = LaunchConfiguration('namespace')
+    frame_id = LaunchConfiguration('frame_id')
+    frames_qos = {'qos.subscriber.reliability': LaunchConfiguration('frames_reliability')}
+    arguments = [
+        DeclareLaunchArgument('namespace', default_value='radar',
+                              description='namespace of the three nodes and their topics'),
+        DeclareLaunchArgument('cli_config', default_value='iwr6843isk_dca1000',
+                              description='mmWave .cfg sent to the radar (path, or a name in '
+                              'share/fmcw_radar/config/mmwave); also the radar configuration'),
+        DeclareLaunchArgument('cli_port', default_value='/dev/ttyUSB0',
+                              description="radar CLI port (XDS110 Application/User UART); '' "
+                              'when another tool configures the radar'),
+        DeclareLaunchArgument('cli_baud', default_value='115200', description='CLI baud rate'),
+        DeclareLaunchArgument('host_ip', default_value='192.168.33.30',
+                              description="this computer's address on the card's network"),
+        DeclareLaunchArgument('fpga_ip', default_value='192.168.33.180',
+                              description="the card's address"),
+        DeclareLaunchArgument('config_port', default_value='4096',
+                              description='UDP command port (host and card)'),
+        DeclareLaunchArgument('data_port', default_value='4098', description='UDP data port'),
+        DeclareLaunchArgument('publish_incomplete', default_value='false',
+                              description='publish frames with missing bytes zero-filled '
+                              '(marked on frames_incomplete) instead of dropping them'),
+        DeclareLaunchArgument('iq_order', default_value='auto',
+                              description="auto (adcbufCfg's sample swap), iq or qi"),
+        DeclareLaunchArgument('board', default_value='iwr6843isk',
+                              description='antenna layout preset: iwr6843isk, iwr6843aop, '
+                              'iwr1843boost, awr1843boost'),
+        DeclareLaunchArgument('imaging_params',
+                              default_value=PathJoinSubstitution([config, 'imaging.yaml']),
+                              description='ROS parameters file of imaging_node'),
+        DeclareLaunchArgument('tracking_params',
+                              default_value=PathJoinSubstitution([config, 'tracking.yaml']),
+                              description='ROS parameters file of tracking_node'),
+        DeclareLaunchArgument('frames_reliability', default_value='reliable',
+                              description='QoS reliability of the frame subscriptions: reliable '
+                              'or best_effort (REP 2003 sensor data)'),
+        DeclareLaunchArgument('frame_id', default_value='radar_link',
+                              description='TF frame of the radar'),
+        DeclareLaunchArgument('frame_encoding', default_value='auto',
+                              description='published samples: auto (int16 counts, 16SC2, for '
+                              'this source) or float32'),
+        DeclareLaunchArgument('publish_tf', default_value='false',
+                              description='publish the static transform base_link -> frame_id'),
+        DeclareLaunchArgument('rviz', default_value='false',
+                              description='start rviz2 with share/fmcw_radar/rviz/fmcw_radar.rviz '
+                              '(the point cloud coloured by velocity, in frame_id)'),
+        *[DeclareLaunchArgument(axis, default_value='0.0',
+                                description=f'radar pose in base_link: {axis} (m or rad)')
+          for axis in POSE],
+    ]
+    driver = Node(package=PACKAGE, executable='driver_node', name='driver_node',
+                  namespace=namespace, output='screen',
+                  parameters=[{'source': 'dca1000',
+                               'dca1000.cli_config': LaunchConfiguration('cli_config'),
+                               'dca1000.cli_port': ParameterValue(
+                                   LaunchConfiguration('cli_port'), value_type=str),
+                               'dca1000.cli_baud': LaunchConfiguration('cli_baud'),
+                               'dca1000.host_ip': LaunchConfiguration('host_ip'),
+                               'dca1000.fpga_ip': LaunchConfiguration('fpga_ip'),
+                               'dca1000.config_port': LaunchConfiguration('config_port'),
+                               'dca1000.data_port': LaunchConfiguration('data_port'),
+                               'dca1000.publish_incomplete':
+                                   LaunchConfiguration('publish_incomplete'),
+                               'dca1000.iq_order': LaunchConfiguration('iq_order'),
+                               'dca1000.board': LaunchConfiguration('board'),
+                               'frame_id': frame_id,
+                               'encoding': LaunchConfiguration('frame_encoding')}])
+    imaging = Node(package=PACKAGE, executable='imaging_node', name='imaging_node',
+                   namespace=namespace, output='screen',
+                   parameters=[LaunchConfiguration('imaging_params'), frames_qos])
+    tracking = Node(package=PACKAGE, executable='tracking_node', name='tracking_node',
+                    namespace=namespace, output='screen',
+                    parameters=[LaunchConfiguration('tracking_params'), frames_qos])
+    transform = Node(package='tf2_ros', executable='static_transform_publisher',
+                     namespace=namespace,
+                     condition=IfCondition(LaunchConfiguration('publish_tf')),
+                     arguments=['--frame-id', 'base_link', '--child-frame-id', frame_id,
+                                *[item for axis in POSE
+                                  for item in (f'--{axis}', LaunchConfiguration(axis))]])
+    # The RViz file shows /radar/points (the default namespace): remapped to this one.
+    rviz = Node(package='rviz2', executable='rviz2', name='rviz2', output='screen',
+                condition=IfCondition(LaunchConfiguration('rviz')),
+                arguments=['-d', PathJoinSubstitution([FindPackageShare(PACKAGE), 'rviz',
+                                                       'fmcw_radar.rviz']), '-f', frame_id],
+                remappings=[('/radar/points', ['/', namespace, '/points'])])
+    return LaunchDescription([*arguments, driver, imaging, tracking, transform, rviz])
