@@ -14,6 +14,7 @@ from fmcw_radar.core.config import RadarConfig, load_radar_config
 from fmcw_radar.core.frame import RadarFrame
 from fmcw_radar.core.io import TOPIC_FRAMES, BagWriter
 from fmcw_radar.core.io import messages as msgs
+from fmcw_radar.core.io.mcap_integrity import McapChunks
 
 FRAMES = 5
 STAMP0 = 1_700_000_000_000_000_000
@@ -101,6 +102,10 @@ def test_corrupt_frame_message_names_its_index(good_bag: Path, tmp_path: Path,
     shutil.copytree(good_bag, corrupt)
     storage = next(corrupt.glob('*.mcap'))
     data = bytearray(storage.read_bytes())
+    # As a bag from a writer without chunk CRCs (0: not computed), where only the message
+    # decoder can notice (with CRCs the chunk is reported damaged: test_bag_integrity.py).
+    for entry in McapChunks(storage).chunks:
+        data[entry.offset + 9 + 24:entry.offset + 9 + 28] = bytes(4)
     # The Image encoding string of every frame message; spoil the fourth (index 3).
     positions = [i for i in range(len(data)) if data.startswith(b'32FC2', i)]
     assert len(positions) == FRAMES

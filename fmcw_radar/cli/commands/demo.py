@@ -50,9 +50,11 @@ RECORDED_TOPICS = ('/radar/frames', '/radar/config', '/radar/points', '/radar/di
                    '/radar/velocity', '/radar/target_range', '/radar/truth/targets',
                    '/radar/truth/chirp_ranges', '/radar/truth/chirp_velocities',
                    '/diagnostics')
-#: What the demo writes into DIR (removed first when present, nothing else is touched).
-OUTPUTS = ('recorded', 'truth', 'processed', 'simulated', 'plots', 'logs', 'summary.txt',
-           'scenario.yaml')
+#: What the demo writes into DIR (removed first when present, nothing else is touched): the
+#: bags (with any staging folder of theirs, ``core.io.remove_bag``), then the other outputs.
+BAG_OUTPUTS = ('recorded', 'truth', 'processed', 'simulated')
+OTHER_OUTPUTS = ('plots', 'logs', 'summary.txt', 'scenario.yaml')
+OUTPUTS = BAG_OUTPUTS + OTHER_OUTPUTS
 #: Seconds given to the nodes to come up before the driver starts.
 STARTUP_S = 2.0
 
@@ -161,7 +163,7 @@ def run_offline(out: Path, scenario_path: Path, duration_s: float) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fmcw_radar.core.io import BagError
+    from fmcw_radar.core.io import BagError, remove_bag
     from fmcw_radar.core.offline.live_truth import write_live_truth
     from fmcw_radar.core.offline.process import ProcessOptions, process_bag
     from fmcw_radar.core.offline.run_summary import summarize
@@ -172,13 +174,14 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError('--duration', args.duration, 'between 0.5 and 600 seconds')
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    for name in OUTPUTS:
-        target = out / name
-        for path in (target, target.with_name(target.name + '.partial')):
-            if path.is_dir():
-                shutil.rmtree(path)
-            elif path.exists():
-                path.unlink()
+    for name in BAG_OUTPUTS:
+        remove_bag(out / name)
+    for name in OTHER_OUTPUTS:
+        path = out / name
+        if path.is_dir():
+            shutil.rmtree(path)
+        elif path.exists():
+            path.unlink()
     scenario_path = write_scene(out)
     notes: list[str] = []
     reason = 'offline mode requested' if args.offline else ros_unavailable_reason()

@@ -2,7 +2,10 @@
 
 Exit status: 0 success; 1 bad bag content (corrupt, truncated, no frames, frames that disagree
 with the configuration), the message naming the topic and message index; 2 bad configuration,
-parameters or arguments. On failure no output bag is left.
+parameters or arguments. On failure no output bag is left, with one exception: damaged MCAP
+chunks in the input (their CRC fails) lose only their own frames, the output is written from
+the intact chunks, the summary printed, and the exit status is 1 with an error naming each
+damaged chunk's topics and the messages lost.
 """
 
 from __future__ import annotations
@@ -10,14 +13,18 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from fmcw_radar.core.config import build_section, load_document, load_radar_config
 from fmcw_radar.core.io import BagError
 
+if TYPE_CHECKING:  # imported when asked for (imaging pulls in scipy)
+    from fmcw_radar.core.imaging import ImagingParams
+    from fmcw_radar.core.tracking import TrackingParams
+
 
 def load_params(path: str | None, *, imaging: bool = True, tracking: bool = True
-                ) -> tuple[Any, Any]:
+                ) -> tuple[ImagingParams | None, TrackingParams | None]:
     """``ImagingParams`` and ``TrackingParams`` from a YAML file's ``imaging:`` / ``tracking:``.
 
     ROS 2 parameter-file wrapping (``/**: ros__parameters:``) and dotted keys are accepted
@@ -29,7 +36,8 @@ def load_params(path: str | None, *, imaging: bool = True, tracking: bool = True
     if path is not None:
         document, resolved = load_document(path)
         source = str(resolved)
-    imaging_params = tracking_params = None
+    imaging_params: ImagingParams | None = None
+    tracking_params: TrackingParams | None = None
     if imaging:
         from fmcw_radar.core.imaging import ImagingParams
         imaging_params = build_section(ImagingParams, document, 'imaging', source)
@@ -40,7 +48,7 @@ def load_params(path: str | None, *, imaging: bool = True, tracking: bool = True
 
 
 def run(args: argparse.Namespace) -> int:
-    from fmcw_radar.core.offline.process import ProcessOptions, process_bag
+    from fmcw_radar.core.offline.process import DamagedInputError, ProcessOptions, process_bag
 
     config = load_radar_config(args.config) if args.config else None
     imaging_params, tracking_params = load_params(args.params, imaging=not args.no_image,
@@ -54,6 +62,10 @@ def run(args: argparse.Namespace) -> int:
         summary = process_bag(args.in_bag, args.out, config=config,
                               imaging_params=imaging_params, tracking_params=tracking_params,
                               options=options, progress_stream=sys.stderr)
+    except DamagedInputError as error:
+        print(error.summary.table())
+        print(f'error: {error}', file=sys.stderr)
+        return 1
     except BagError as error:
         print(f'error: {error}', file=sys.stderr)
         return 1

@@ -7,11 +7,14 @@ from fmcw_radar.core.io.bag import (
     TOPIC_FRAMES,
     TOPIC_TRUTH_CHIRP_RANGES,
     TOPIC_TRUTH_TARGETS,
+    BagDamageError,
     BagError,
     BagReader,
     BagWriter,
     qos_profile,
     read_frames,
+    remove_bag,
+    staging_path,
 )
 from fmcw_radar.core.io.messages import MessageError
 from fmcw_radar.core.io.truth import (
@@ -31,6 +34,7 @@ __all__ = [
     'TOPIC_TRUTH_CHIRP_VELOCITIES',
     'TOPIC_TRUTH_TARGETS',
     'TRUTH_TARGET_DTYPE',
+    'BagDamageError',
     'BagError',
     'BagReader',
     'BagTruth',
@@ -39,5 +43,7 @@ __all__ = [
     'qos_profile',
     'read_frames',
     'read_truth',
+    'remove_bag',
+    'staging_path',
     'write_truth',
 ]

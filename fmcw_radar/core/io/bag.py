@@ -1,19 +1,30 @@
 """rosbag2 bags (MCAP or sqlite3, format version 9) of raw frames and other messages.
 
-Writing goes through a staging directory: :class:`BagWriter` (``path``) writes the bag into
-``<path>.partial/<name>/`` and, only on a clean :meth:`BagWriter.close`, moves it to ``<path>``.
-An interrupted run therefore never leaves ``<path>`` behind, and the staging folder holds no
-top-level ``metadata.yaml``, so no reader mistakes it for a complete bag. Every topic records
+Writing goes through a staging directory, and this module is the one place that knows it
+(:func:`staging_path`, :func:`remove_bag`): :class:`BagWriter` (``path``) writes the bag into
+``<path>.partial/<name>/`` and, only on a clean :meth:`BagWriter.close`, moves it to ``<path>``
+(replacing an existing bag there only then, when asked to overwrite). An interrupted or failed
+run therefore never leaves ``<path>`` behind, nor a staging folder (unless asked to keep it),
+and the staging folder holds no top-level ``metadata.yaml``, so no reader mistakes it for a
+complete bag. Callers leave all of this to the writer: ``with BagWriter(...)`` aborts on any
+exception, Ctrl-C included. Every topic records
 its offered QoS profiles in ``metadata.yaml`` (format version 9), which ``ros2 bag play`` uses
 to choose its publishers' QoS (``/radar/config`` is transient-local with depth 1, so late
 subscribers still receive it).
 
+MCAP files are sealed on close (``core.io.mcap_integrity``): the CRC-32 of every chunk, of the
+data section and of the summary are written, so damage can be detected.
+
 Reading (:class:`BagReader`, :func:`read_frames`) turns every storage, size and decoding problem
-into a :class:`BagError` that names the bag, the topic and the message index.
+into a :class:`BagError` that names the bag, the topic and the message index. MCAP bags are read
+chunk by chunk with each chunk's CRC checked: a damaged chunk is a :class:`BagDamageError`
+naming the topics and messages lost, which the reader raises or, given ``on_damage``, reports
+before going on with the chunks after it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import shutil
 from collections.abc import Callable, Iterable, Iterator
@@ -32,10 +43,18 @@ from rosbags.interfaces import (
 )
 from rosbags.rosbag2 import Reader, Writer
 from rosbags.rosbag2.enums import StoragePlugin
+from rosbags.rosbag2.reader import DirectoryReader
+from rosbags.rosbag2.storage_mcap import McapReader
 
 from fmcw_radar.core.config import ConfigError, RadarConfig
 from fmcw_radar.core.frame import FrameError, RadarFrame
 from fmcw_radar.core.io import messages
+from fmcw_radar.core.io.mcap_integrity import (
+    DamagedChunk,
+    McapChunks,
+    McapIntegrityError,
+    seal_mcap,
+)
 from fmcw_radar.core.io.mcap_salvage import scan_mcap
 from fmcw_radar.core.io.messages import MAX_MESSAGE_BYTES, MessageError
 
@@ -47,7 +66,10 @@ TOPIC_TRUTH_CHIRP_RANGES = '/radar/truth/chirp_ranges'
 STORAGES: dict[str, StoragePlugin] = {'mcap': StoragePlugin.MCAP,
                                       'sqlite3': StoragePlugin.SQLITE3}
 BAG_VERSION: Literal[9] = 9
+#: Suffix of a bag's staging folder (:func:`staging_path`); only this module spells it out.
 PARTIAL_SUFFIX = '.partial'
+#: Name of the bag being replaced, inside the staging folder, during an overwriting close.
+_REPLACED = '.replaced'
 
 #: Largest metadata.yaml read (bytes): a bound on untrusted bags.
 MAX_METADATA_BYTES = 1 << 24
@@ -99,19 +121,55 @@ class BagError(RuntimeError):
         super().__init__(f'{prefix}{message}{suffix}')
 
 
+class BagDamageError(BagError):
+    """A damaged chunk of a bag: its messages are lost, the chunks around it are readable.
+
+    Attributes
+    ----------
+    damaged : DamagedChunk
+        The chunk, why it failed and ``lost``: topic -> (first per-topic index, count) of the
+        messages it held (of the topics being read).
+    """
+
+    def __init__(self, damaged: DamagedChunk, *, path: str | os.PathLike[str] = '') -> None:
+        self.damaged = damaged
+        first = min(damaged.lost.items(), key=lambda item: item[1][0], default=None)
+        super().__init__(damaged.describe(), path=path,
+                         topic=first[0] if first is not None else None,
+                         index=first[1][0] if first is not None else None)
+
+
 # ---- writing -------------------------------------------------------------------------------
+def staging_path(path: str | os.PathLike[str]) -> Path:
+    """The staging folder where :class:`BagWriter` writes ``path`` until it is complete."""
+    path = Path(path)
+    return path.with_name(path.name + PARTIAL_SUFFIX)
+
+
+def remove_bag(path: str | os.PathLike[str]) -> None:
+    """Remove a bag folder and its staging folder, if they exist (e.g. for a fresh run)."""
+    for item in (Path(path), staging_path(path)):
+        if item.is_dir():
+            shutil.rmtree(item)
+        elif item.exists() or item.is_symlink():
+            item.unlink()
+
+
 class BagWriter:
     """Write a rosbag2 bag, atomically: ``<path>`` appears only after a clean close.
 
     Parameters
     ----------
     path : str or path
-        Bag directory to create; must not exist. A stale ``<path>.partial`` staging folder from
-        an interrupted run is removed.
+        Bag directory to create; must not exist unless ``overwrite``. A stale staging folder
+        (:func:`staging_path`) from an interrupted run is removed.
     storage : {'mcap', 'sqlite3'}
         Storage plugin (MCAP is ROS 2 Jazzy's default).
     keep_partial : bool
         Keep the staging folder when writing fails (for inspection) instead of removing it.
+    overwrite : bool
+        Replace an existing bag at ``path``, on a clean close only: when writing fails the old
+        bag stays. Anything at ``path`` that is not a finished bag is never replaced.
 
     Examples
     --------
@@ -121,18 +179,21 @@ class BagWriter:
     """
 
     def __init__(self, path: str | os.PathLike[str], storage: str = 'mcap', *,
-                 keep_partial: bool = False) -> None:
+                 keep_partial: bool = False, overwrite: bool = False) -> None:
         if storage not in STORAGES:
             raise ConfigError('storage', storage, 'one of ' + ', '.join(STORAGES))
         self.path = Path(path)
         if not self.path.name:
             raise ConfigError('out', str(path), 'a bag directory name')
-        if self.path.exists():
-            raise BagError('exists already; not overwriting', path=self.path)
         self.storage = storage
         self.keep_partial = keep_partial
-        self.staging = self.path.with_name(self.path.name + PARTIAL_SUFFIX)
+        self.staging = staging_path(self.path)
         self._remove_stale_staging()
+        if self.path.exists() and not overwrite:
+            raise BagError('exists already; not overwriting', path=self.path)
+        if self.path.exists() and not (self.path / 'metadata.yaml').is_file():
+            raise BagError('exists and is not a finished bag; not overwriting it',
+                           path=self.path)
         self.staging.mkdir(parents=True)
         self._writer = Writer(self.staging / self.path.name, version=BAG_VERSION,
                               storage_plugin=STORAGES[storage])
@@ -144,11 +205,16 @@ class BagWriter:
     def _remove_stale_staging(self) -> None:
         if not self.staging.exists():
             return
-        # Remove only what this class creates there: a folder holding one bag folder.
+        # Remove only what this class creates there: the bag folder being written, and the
+        # replaced bag during the two renames of an overwriting close.
         entries = list(self.staging.iterdir()) if self.staging.is_dir() else None
-        if entries is None or any(entry.name != self.path.name for entry in entries):
+        if entries is None or any(entry.name not in (self.path.name, _REPLACED)
+                                  for entry in entries):
             raise BagError(f'{self.staging} exists and is not a staging folder of this bag',
                            path=self.path)
+        replaced = self.staging / _REPLACED
+        if replaced.exists() and not self.path.exists():
+            os.replace(replaced, self.path)  # interrupted between the renames: put it back
         shutil.rmtree(self.staging)
 
     # -- connections
@@ -220,10 +286,17 @@ class BagWriter:
         if self.closed:
             return self.path
         self.closed = True
+        replaced = self.staging / _REPLACED
         try:
             self._writer.close()
+            for file in sorted((self.staging / self.path.name).glob('*.mcap')):
+                seal_mcap(file)  # CRCs, before anyone can see the bag
+            if self.path.exists():  # overwrite (checked when opened): swap, then drop the old
+                os.replace(self.path, replaced)
             os.replace(self.staging / self.path.name, self.path)
         except Exception as error:
+            if replaced.exists() and not self.path.exists():
+                os.replace(replaced, self.path)
             self._discard()
             raise BagError(f'could not finish the bag: {error}', path=self.path) from error
         shutil.rmtree(self.staging, ignore_errors=True)
@@ -262,15 +335,29 @@ class BagReader:
     ----------
     path : str or path
         Bag directory.
+    on_damage : callable, optional
+        Called with the :class:`BagDamageError` of each damaged MCAP chunk met while reading
+        (once per chunk and topic), after which reading goes on with the next chunk; without
+        it the first damaged chunk raises that error.
+
+    Attributes
+    ----------
+    damaged : list of BagDamageError
+        The damaged chunks met so far.
 
     Raises
     ------
     BagError
-        Missing, unreadable, truncated or corrupt bag (e.g. an MCAP file without its footer).
+        Missing, unreadable, truncated or corrupt bag (e.g. an MCAP file without its footer, or
+        whose summary fails its CRC).
     """
 
-    def __init__(self, path: str | os.PathLike[str]) -> None:
+    def __init__(self, path: str | os.PathLike[str], *,
+                 on_damage: Callable[[BagDamageError], None] | None = None) -> None:
         self.path = Path(path)
+        self.on_damage = on_damage
+        self.damaged: list[BagDamageError] = []
+        self._reported: set[tuple[str, int, str]] = set()
         if not self.path.exists():
             raise BagError('no such bag', path=self.path)
         metadata = self.path / 'metadata.yaml'
@@ -279,7 +366,7 @@ class BagReader:
                            f'{MAX_METADATA_BYTES}', path=self.path)
         if self.path.is_dir() and not metadata.exists():
             staging = self.path.name.endswith(PARTIAL_SUFFIX) or \
-                self.path.parent.name == self.path.name + PARTIAL_SUFFIX
+                self.path.parent == staging_path(self.path.parent.with_name(self.path.name))
             raise BagError('incomplete bag: its writer did not finish (staging folder)'
                            if staging else 'cannot open bag: no metadata.yaml (not a finished '
                            'rosbag2 bag)', path=self.path)
@@ -295,6 +382,11 @@ class BagReader:
             raise BagError(f'cannot open bag (truncated, corrupt or not a rosbag2 bag): '
                            f'{detail}', path=self.path) from None
         self._connections = list(self._reader.connections)
+        try:
+            self._chunked = _chunked_files(self._reader)
+        except (McapIntegrityError, OSError) as error:
+            self._reader.close()
+            raise BagError(f'cannot open bag: {error}', path=self.path) from None
         self.topics: dict[str, str] = {c.topic: c.msgtype for c in self._connections}
         self.message_counts: dict[str, int] = {}
         for connection in self._connections:
@@ -352,6 +444,9 @@ class BagReader:
         connections = [c for c in self._connections if wanted is None or c.topic in wanted]
         if not connections:
             return
+        if self._chunked is not None:
+            yield from self._chunked_raw({c.topic for c in connections})
+            return
         counters: dict[str, int] = {}
         total = 0
         iterator = self._reader.messages(connections=connections)
@@ -372,6 +467,46 @@ class BagReader:
                 raise BagError(f'message of {len(data)} bytes exceeds the limit of '
                                f'{MAX_MESSAGE_BYTES}', path=self.path, topic=topic, index=index)
             yield topic, connection.msgtype, int(stamp), data, index
+
+    def _chunked_raw(self, wanted: set[str]) -> Iterator[tuple[str, str, int, bytes, int]]:
+        """As :meth:`_indexed_raw`, chunk by chunk with CRCs checked (indexed MCAP files)."""
+        assert self._chunked is not None
+        counters: dict[str, int] = {}
+        for chunks in self._chunked:
+            channels = {channel for channel, topic in chunks.topics.items()
+                        if topic in wanted and topic in self.topics}
+            for item in chunks.messages(channels):
+                if isinstance(item, DamagedChunk):
+                    # Number the lost messages as this reader numbers what it yields, and skip
+                    # them: the per-topic indices after the chunk stay those of the bag.
+                    lost = {}
+                    for topic, (_, count) in item.lost.items():
+                        lost[topic] = (counters.get(topic, 0), count)
+                        counters[topic] = counters.get(topic, 0) + count
+                    self._report(dataclasses.replace(item, lost=lost))
+                    continue
+                stamp, channel, data = item
+                topic = chunks.topics[channel]
+                index = counters.get(topic, 0)
+                counters[topic] = index + 1
+                if len(data) > MAX_MESSAGE_BYTES:
+                    raise BagError(f'message of {len(data)} bytes exceeds the limit of '
+                                   f'{MAX_MESSAGE_BYTES}', path=self.path, topic=topic,
+                                   index=index)
+                yield topic, self.topics[topic], int(stamp), data, index
+
+    def _report(self, damaged: DamagedChunk) -> None:
+        """Raise or hand over a damaged chunk, once per chunk and topic."""
+        fresh = {topic: lost for topic, lost in damaged.lost.items()
+                 if (damaged.file, damaged.offset, topic) not in self._reported}
+        if not fresh and damaged.lost:
+            return
+        self._reported.update((damaged.file, damaged.offset, topic) for topic in fresh)
+        error = BagDamageError(dataclasses.replace(damaged, lost=fresh), path=self.path)
+        self.damaged.append(error)
+        if self.on_damage is None:
+            raise error
+        self.on_damage(error)
 
     def messages(self, topics: Iterable[str] | None = None
                  ) -> Iterator[tuple[str, int, int, Any]]:
@@ -464,6 +599,25 @@ class BagReader:
         self.close()
 
 
+def _chunked_files(reader: Reader) -> list[McapChunks] | None:
+    """The MCAP files of an open bag to read chunk by chunk, or None to let rosbags read it.
+
+    rosbags reads what this cannot: sqlite3 storage, per-message compression, and MCAP files
+    without a chunk index.
+    """
+    storage = reader.storage
+    if isinstance(storage, McapReader):
+        files = [storage]
+    elif isinstance(storage, DirectoryReader) and storage.metadata.compression_mode != 'message':
+        files = [file for file in storage.storages if isinstance(file, McapReader)]
+        if len(files) != len(storage.storages):
+            return None
+    else:
+        return None
+    chunked = [McapChunks(str(file.path)) for file in files]
+    return chunked if chunked and all(chunks.indexed for chunks in chunked) else None
+
+
 #: Largest MCAP file walked to locate a truncation (the walk reads the file into memory).
 MAX_SALVAGE_SCAN_BYTES = 1 << 30
 
@@ -503,6 +657,6 @@ def read_frames(path: str | os.PathLike[str], config: RadarConfig | None = None,
 
 __all__ = [
     'BAG_VERSION', 'QOS_DEFAULT', 'QOS_LATCHED', 'STORAGES', 'TOPIC_CONFIG', 'TOPIC_FRAMES',
-    'TOPIC_TRUTH_CHIRP_RANGES', 'TOPIC_TRUTH_TARGETS', 'BagError', 'BagReader', 'BagWriter',
-    'qos_profile', 'read_frames',
+    'TOPIC_TRUTH_CHIRP_RANGES', 'TOPIC_TRUTH_TARGETS', 'BagDamageError', 'BagError',
+    'BagReader', 'BagWriter', 'qos_profile', 'read_frames', 'remove_bag', 'staging_path',
 ]

@@ -17,18 +17,21 @@ Output: a new bag with
 - copies of ``/radar/config`` (written from the configuration used when the input has none)
   and of the truth topics.
 
-The bag is written under a temporary name (``BagWriter``: ``<out>.partial``) and renamed only
-when complete; on any failure the partial output is removed, so nothing claims to be complete.
-Bad input (corrupt or truncated bag, no frames, frames that disagree with the configuration)
-raises :class:`BagError` naming the topic and the message index.
+The bag is written by ``BagWriter``, which stages it and moves it into place only when
+complete (an existing output is replaced only then, with ``overwrite``); on any failure or
+interrupt nothing is left that claims to be complete. Bad input (corrupt or truncated bag, no
+frames, frames that disagree with the configuration) raises :class:`BagError` naming the topic
+and the message index. Damaged MCAP chunks of the input (their CRC fails) lose only their own
+messages: the run goes on with the chunks after them, completes the output, and then raises
+:class:`DamagedInputError` naming each chunk, its topics and the messages lost.
 """
 
 from __future__ import annotations
 
-import shutil
+import dataclasses
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
@@ -44,8 +47,16 @@ from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__Header as Header
 
 from fmcw_radar.core.config import ConfigError, RadarConfig
 from fmcw_radar.core.frame import FrameError, RadarFrame
-from fmcw_radar.core.io import TOPIC_CONFIG, TOPIC_FRAMES, BagError, BagReader, BagWriter
+from fmcw_radar.core.io import (
+    TOPIC_CONFIG,
+    TOPIC_FRAMES,
+    BagDamageError,
+    BagError,
+    BagReader,
+    BagWriter,
+)
 from fmcw_radar.core.io import messages as msgs
+from fmcw_radar.core.io.mcap_integrity import DamagedChunk
 from fmcw_radar.core.io.mcap_salvage import describe_truncation
 from fmcw_radar.core.offline.collect import PlotCollector
 from fmcw_radar.core.tracking.reasons import InvalidReason, ReasonTally
@@ -87,7 +98,8 @@ class ProcessOptions:
     plot_dir : Path or None
         Write the pictures there (see :mod:`fmcw_radar.core.offline.plots`).
     overwrite : bool
-        Replace an existing output bag (removed once the input has been opened and checked).
+        Replace an existing output bag, once the new one is complete (kept when the run
+        fails).
     truth_bag : Path or None
         A bag whose ``/radar/truth/*`` topics are copied in (and drawn) as well, e.g. the
         truth of a live simulator run recorded separately.
@@ -149,6 +161,7 @@ class ProcessSummary:
     topic_counts: dict[str, int] = field(default_factory=dict)
     plots: list[Path] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    damaged: list[str] = field(default_factory=list)
 
     def table(self) -> str:
         """The summary as an aligned text table."""
@@ -180,6 +193,7 @@ class ProcessSummary:
             rows.append((f'  {topic}', f'{count} messages'))
         rows += [('picture', str(path)) for path in self.plots]
         rows += [('note', note) for note in self.notes]
+        rows += [('damaged input', text) for text in self.damaged]
         width = max(len(name) for name, _ in rows)
         return '\n'.join(f'{name:<{width}}  {value}' for name, value in rows)
 
@@ -269,8 +283,47 @@ def iter_frame_messages(reader: BagReader, config: RadarConfig) -> Iterator[Fram
         yield FrameMessage(index=index, frame=frame, frame_id=str(message.header.frame_id))
 
 
-def open_bag(path: Path) -> BagReader:
+class DamagedInputError(BagError):
+    """The input had damaged chunks: their messages are lost, the output holds the rest.
+
+    Raised after the output bag is complete.
+
+    Attributes
+    ----------
+    summary : ProcessSummary
+        What the run did with the intact chunks (``summary.output`` is the complete output).
+    errors : list of BagDamageError
+        One per damaged chunk and topic read.
+    """
+
+    def __init__(self, summary: ProcessSummary, errors: list[BagDamageError],
+                 path: Path) -> None:
+        self.summary, self.errors = summary, errors
+        chunks = merged_damage(errors)
+        lost = sum(chunk.lost.get(TOPIC_FRAMES, (0, 0))[1] for chunk in chunks)
+        super().__init__(f'{len(chunks)} damaged chunk(s), {lost} frames lost; '
+                         f'{summary.output} holds the {summary.frames} frames of the intact '
+                         'chunks: ' + '; '.join(chunk.describe() for chunk in chunks),
+                         path=path)
+
+
+def merged_damage(errors: list[BagDamageError]) -> list[DamagedChunk]:
+    """One DamagedChunk per chunk, whatever the topics it was reported for (in order met)."""
+    chunks: dict[tuple[str, int], DamagedChunk] = {}
+    for error in errors:
+        damaged = error.damaged
+        key = (damaged.file, damaged.offset)
+        known = chunks.get(key)
+        chunks[key] = damaged if known is None else \
+            dataclasses.replace(known, lost={**known.lost, **damaged.lost})
+    return list(chunks.values())
+
+
+def open_bag(path: Path, on_damage: Callable[[BagDamageError], None] | None = None
+             ) -> BagReader:
     """Open a bag; for one that cannot be opened, name where it was cut when it was truncated.
+
+    ``on_damage`` is handed to :class:`BagReader` (damaged MCAP chunks reported, not raised).
 
     Raises
     ------
@@ -279,7 +332,7 @@ def open_bag(path: Path) -> BagReader:
         names the topic and index of the message that was cut (:mod:`.salvage`).
     """
     try:
-        return BagReader(path)
+        return BagReader(path, on_damage=on_damage)
     except BagError as error:
         where = describe_truncation(path) if path.is_dir() else None
         if where is None:
@@ -294,6 +347,9 @@ def _input_config(reader: BagReader, fallback: RadarConfig | None,
     config = reader.config()
     if config is not None:
         return config, True
+    if reader.damaged and fallback is None:
+        raise BagError(f'the configuration was lost: {reader.damaged[0]}; give --config',
+                       path=in_path)
     if fallback is None:
         raise ConfigError('--config', None, f'a radar configuration: {in_path} has no '
                           f'{TOPIC_CONFIG} topic', str(in_path))
@@ -371,18 +427,6 @@ def _write_track(writer: BagWriter, frame: RadarFrame, frame_id: str, output: Tr
 
 
 # ---- the run --------------------------------------------------------------------------------
-def _remove(path: Path) -> None:
-    if path.is_dir():
-        shutil.rmtree(path, ignore_errors=True)
-    elif path.exists():
-        path.unlink()
-
-
-def partial_path(out_path: Path) -> Path:
-    """Where ``BagWriter`` writes before the rename (``<out>.partial``)."""
-    return out_path.with_name(out_path.name + '.partial')
-
-
 def process_bag(in_path: str | Path, out_path: str | Path, *,
                 config: RadarConfig | None = None,
                 imaging_params: ImagingParams | None = None,
@@ -412,6 +456,9 @@ def process_bag(in_path: str | Path, out_path: str | Path, *,
 
     Raises
     ------
+    DamagedInputError
+        Damaged chunks in the input (raised once the output of the intact chunks is
+        complete), naming each chunk's topics and the messages lost.
     BagError
         Unreadable, truncated or corrupt input; no frames; a frame that disagrees with the
         configuration. The message names the topic and message index. No output is left.
@@ -429,32 +476,27 @@ def process_bag(in_path: str | Path, out_path: str | Path, *,
                           '(or --overwrite)')
     if options.storage not in ('mcap', 'sqlite3'):
         raise ConfigError('--storage', options.storage, "one of 'mcap', 'sqlite3'")
-    with open_bag(in_path) as reader:
-        run = _Run(reader, in_path, config, imaging_params, tracking_params, options)
-        # The input is usable: only now replace an old output (--overwrite).
-        _remove(out_path)
-        _remove(partial_path(out_path))  # a stale staging folder of an interrupted run
+    damage: list[BagDamageError] = []
+    with open_bag(in_path, on_damage=damage.append) as reader:
+        run = _Run(reader, in_path, config, imaging_params, tracking_params, options, damage)
         bar = ProgressBar(run.total_frames, progress_stream, options.progress
                           if options.progress is not None else
                           bool(getattr(progress_stream, 'isatty', lambda: False)()))
-        complete = False
         try:
-            with BagWriter(out_path, storage=options.storage) as writer:
+            # The writer stages the output and aborts it on any exception (Ctrl-C included).
+            with BagWriter(out_path, storage=options.storage,
+                           overwrite=options.overwrite) as writer:
                 run.write(writer, bar)
-            complete = True
         finally:
             bar.close()
-            if not complete:
-                # BagWriter moves the bag into place only on a clean close; remove whatever
-                # is left under the temporary name so that nothing claims to be complete.
-                _remove(partial_path(out_path))
-                if out_path.exists() and not (out_path / 'metadata.yaml').is_file():
-                    _remove(out_path)
     summary = run.summary
     summary.output = out_path
+    summary.damaged = [chunk.describe() for chunk in merged_damage(damage)]
     if run.collector is not None and options.plot_dir is not None:
         summary.plots = run.collector.render(options.plot_dir, run.pipeline)
     summary.wall_s = time.perf_counter() - started
+    if damage:
+        raise DamagedInputError(summary, damage, in_path)
     return summary
 
 
@@ -463,7 +505,7 @@ class _Run:
 
     def __init__(self, reader: BagReader, in_path: Path, config: RadarConfig | None,
                  imaging_params: ImagingParams | None, tracking_params: TrackingParams | None,
-                 options: ProcessOptions) -> None:
+                 options: ProcessOptions, damage: list[BagDamageError]) -> None:
         topics = reader.topics
         if TOPIC_FRAMES not in topics:
             raise BagError(f'bag holds no frames (no {TOPIC_FRAMES} topic); topics: '
@@ -473,6 +515,7 @@ class _Run:
             raise BagError('bag holds no frames (0 messages)', path=in_path,
                            topic=TOPIC_FRAMES)
         self.reader, self.in_path, self.options = reader, in_path, options
+        self.damage = damage
         self.config, self.bag_has_config = _input_config(reader, config, in_path)
         self.summary = ProcessSummary()
         notes = self.summary.notes
@@ -508,7 +551,7 @@ class _Run:
         written = self.summary.topic_counts
         _copy_side_topics(self.reader, writer, written, self.collector)
         if self.options.truth_bag is not None:
-            with open_bag(Path(self.options.truth_bag)) as truth_reader:
+            with open_bag(Path(self.options.truth_bag), self.damage.append) as truth_reader:
                 _copy_side_topics(truth_reader, writer, written, self.collector,
                                   truth_only=True)
         for item in iter_frame_messages(self.reader, self.config):
@@ -522,7 +565,9 @@ class _Run:
             self.summary.frames += 1
             bar.update(self.summary.frames)
         if self.summary.frames == 0:
-            raise BagError('bag holds no frames', path=self.in_path, topic=TOPIC_FRAMES)
+            lost = f': {self.damage[-1]}' if self.damage else ''
+            raise BagError(f'bag holds no readable frames{lost}', path=self.in_path,
+                           topic=TOPIC_FRAMES)
 
     def _image(self, pipeline: ImagingPipeline, writer: BagWriter, item: FrameMessage) -> None:
         frame = item.frame
