@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import os
 import threading
 import time
 from collections.abc import Iterator
@@ -272,3 +274,41 @@ def test_int16_encoding_is_refused_for_the_simulator(colcon_install: Path,
                                       '-p', 'encoding:=int16'])
     assert process.wait(30) == 2, processes.logs()
     assert 'encoding' in processes.logs() and 'simulator' in processes.logs()
+
+
+STANDIN_SDK = Path(__file__).parent / 'ifx_standin'
+
+
+def test_ifx_driver_publishes_real_frames_from_the_standin_sdk(
+        colcon_install: Path, installed_env: dict[str, str], processes: ProcessGroup,
+        probe: Probe, tmp_path: Path) -> None:
+    """``source: ifx`` on the installed node, Infineon's SDK played by test/ifx_standin."""
+    log = tmp_path / 'sequences.jsonl'
+    processes.env = dict(processes.env, IFX_STANDIN=json.dumps({'log': str(log)}),
+                         PYTHONPATH=os.pathsep.join([str(STANDIN_SDK),
+                                                     installed_env.get('PYTHONPATH', '')]))
+    lib = colcon_install / 'lib' / 'fmcw_radar'
+    processes.start('driver', [str(lib / 'driver_node'), '--ros-args', '-p', 'source:=ifx',
+                               '-p', 'frame_id:=bgt60_link'])
+    assert probe.wait(lambda: len(probe.frames) >= 10 and probe.configs and any(
+        int(d.get('frames', 0)) >= 5 for d in probe.diagnostics), 30), processes.logs()
+    config = load_radar_config('bgt60tr13c_60ghz')
+    chirps, channels, samples = config.frame_shape
+    assert {(f[2], f[3], f[4]) for f in probe.frames} == {(chirps * channels, samples, '32FC1')}
+    assert probe.frame_id == 'bgt60_link'
+    assert radar_config_from_yaml(probe.configs[-1]) == config
+    steps = np.diff(np.array([f[0] for f in probe.frames]) * 1e-9)
+    assert np.all(steps > 0) and np.median(steps) == pytest.approx(0.05, abs=2e-3)
+    sequence = json.loads(log.read_text().splitlines()[0])
+    assert sequence['chirp']['rx_mask'] == 7 and sequence['num_chirps'] == chirps
+    last = probe.diagnostics[-1]
+    assert last['connected'] == 'True' and last['source'] == 'ifx'
+
+
+def test_ifx_driver_without_the_sdk_exits_with_where_to_get_it(colcon_install: Path,
+                                                               processes: ProcessGroup) -> None:
+    lib = colcon_install / 'lib' / 'fmcw_radar'
+    process = processes.start('no_sdk', [str(lib / 'driver_node'), '--ros-args',
+                                         '-p', 'source:=ifx'])
+    assert process.wait(30) == 2, processes.logs()
+    assert 'not on PyPI' in processes.logs() and 'Radar Development Kit' in processes.logs()

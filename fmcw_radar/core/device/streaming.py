@@ -13,7 +13,9 @@ front end. It owns one reader thread that
    together, so stamps never step back while the estimate settles; stamps are also forced
    strictly increasing across reconnects;
 4. on a read error (``LinkError`` or ``OSError``) closes the link, counts the loss, resets the
-   decoder and the clock (a re-opened device may have restarted) and goes back to 1.
+   decoder and the clock (a re-opened device may have restarted) and goes back to 1;
+5. on :class:`SourceFailedError` (from ``open_link`` or ``read``: retrying cannot help, e.g. the
+   device refused the configuration) reports it as an error and ends, ``stats().failed``.
 
 Adding a link (for example a UDP socket for the DCA1000EVM) means writing two small classes:
 
@@ -57,6 +59,11 @@ WARMUP_MAX_S = 0.5
 
 class LinkError(RuntimeError):
     """A link could not be opened or was lost (the reader reconnects)."""
+
+
+class SourceFailedError(RuntimeError):
+    """A link that cannot work as configured (the device refused the configuration): the
+    reader stops retrying and the source ends with ``finished`` = the message, ``failed``."""
 
 
 class Link(Protocol):
@@ -185,6 +192,8 @@ class StreamingSource:
         self.read_errors = 0
         self.callback_errors = 0
         self.bytes_read = 0
+        self.finished: str | None = None
+        self.failed = False
         self._last_data = time.monotonic()
 
     # ---- life cycle ------------------------------------------------------------------------
@@ -232,7 +241,7 @@ class StreamingSource:
                 open_failures=self.open_failures, read_errors=self.read_errors,
                 callback_errors=self.callback_errors, bytes_read=self.bytes_read,
                 seconds_since_data=since, clock_offset_ns=self.clock.offset_ns,
-                extras=dict(counts.extras))
+                finished=self.finished, failed=self.failed, extras=dict(counts.extras))
 
     # ---- reader thread ---------------------------------------------------------------------
     def event(self, level: str, message: str) -> None:
@@ -257,6 +266,13 @@ class StreamingSource:
         return None
 
     def _run(self) -> None:
+        try:
+            self._connect_and_read()
+        except SourceFailedError as error:
+            self.finished, self.failed = str(error), True
+            self.event('error', f'{self.kind} source {self.hardware_id} failed: {error}')
+
+    def _connect_and_read(self) -> None:
         while not self._stop.is_set():
             link = self._open()
             if link is None:
@@ -347,5 +363,6 @@ __all__ = [
     'FrameDecoder',
     'Link',
     'LinkError',
+    'SourceFailedError',
     'StreamingSource',
 ]
