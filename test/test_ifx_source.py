@@ -226,3 +226,18 @@ def test_capture_ifx_writes_real_frames(standin, tmp_path: Path,
     assert len(frames) == 5
     assert all(not np.iscomplexobj(f.samples) and f.samples.shape == (32, 3, 64) for f in frames)
     assert np.all(np.diff([f.stamp_ns for f in frames]) > 0)
+
+
+def test_the_older_ifxavian_sdk_is_driven_the_same_way(standin, monkeypatch) -> None:
+    """ifxradarsdk missing, ifxAvian present (its stand-in plays the same device)."""
+    import ifxAvian.Avian  # noqa: F401 -- imported before ifxradarsdk is hidden (it uses it)
+
+    monkeypatch.setitem(sys.modules, 'ifxradarsdk.fmcw.types', None)
+    standin.state.configure(targets=[[0.5, 600.0]], fifo_overflow_at=3)
+    source, frames, events = collect(ifx_settings(), 6)
+    assert source.hardware_id.startswith('ifxAvian')
+    assert len(frames) >= 6 and source.stats().reconnects == 1
+    assert frames[0].samples.shape == (32, 3, 64)
+    assert np.array_equal(frames[0].samples, np.round(frames[0].samples))
+    sent = standin.state.sequences[0]
+    assert sent['chirp']['rx_mask'] == 7 and sent['chirp']['lp_cutoff_Hz'] == 500_000

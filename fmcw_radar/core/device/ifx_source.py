@@ -252,8 +252,8 @@ def load_sdk() -> Sdk:
     except ImportError:
         pass
     try:
-        return Sdk('ifxAvian', {'avian': importlib.import_module('ifxAvian').Avian})
-    except (ImportError, AttributeError):
+        return Sdk('ifxAvian', {'avian': importlib.import_module('ifxAvian.Avian')})
+    except ImportError:
         pass
     raise ConfigError('source', 'ifx', SDK_HINT)
 
