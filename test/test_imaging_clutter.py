@@ -259,3 +259,24 @@ def test_recording_person_found_with_the_defaults(shared_data) -> None:
             hits += bool(np.any((ranges > 0.2) & (ranges < 0.5)))
         share[mode] = hits / len(frames)
     assert share['auto'] >= 0.8 and share['chirp_mean'] < 0.1, share
+
+
+def test_recording_through_import_and_process(shared_data, tmp_path, capsys) -> None:
+    """The issue's acceptance path: ``import`` then ``process`` with the defaults: points at
+    the person's range in >= 80 % of the 256 clouds (measured 240), background removal noted."""
+    from fmcw_radar.cli.main import main
+    from fmcw_radar.core.io import BagReader
+    from fmcw_radar.core.io import messages as msgs
+
+    folder = shared_data / 'ifx_bgt60tr13c_breathing' / 'RadarIfxAvian_00'
+    assert main(['import', str(folder), '--format', 'ifx', '--out', str(tmp_path / 'raw'),
+                 '--quiet']) == 0
+    assert main(['process', str(tmp_path / 'raw'), '--out', str(tmp_path / 'out')]) == 0
+    assert 'imaging clutter removal: background' in capsys.readouterr().out
+    with BagReader(tmp_path / 'out') as reader:
+        clouds = [msgs.points_from_cloud(message) for _, _, _, message in
+                  reader.messages(['/radar/points'])]
+    assert len(clouds) == 256
+    found = sum(bool(np.any((points['range'] > 0.2) & (points['range'] < 0.5)))
+                for points in clouds)
+    assert found >= 0.8 * len(clouds), found
