@@ -176,3 +176,19 @@ def test_one_validator_one_error_type_one_check_per_frame(monkeypatch) -> None:
     with pytest.raises(FrameError, match='beyond float32'):
         pipeline.process(np.full(config.frame_shape, 1e300 + 0j))
     assert pipeline.counters['rejected_frames'] == 3 and pipeline.counters['frames'] == 2
+
+
+def test_range_doppler_map_is_bounded() -> None:
+    """The map's FFT over every range bin is bounded: a configuration that would need more
+    than MAX_RANGE_DOPPLER_VALUES refuses the setting, naming it."""
+    from fmcw_radar.core.config import ConfigError
+    from fmcw_radar.core.imaging.pipeline import MAX_RANGE_DOPPLER_VALUES
+
+    config = load_radar_config('iwr6843_60ghz')
+    pipeline = ImagingPipeline(config, ImagingParams(range_doppler_map=True))
+    assert len(pipeline.bin_ranges_m) * 12 * pipeline.doppler_fft_size <= \
+        MAX_RANGE_DOPPLER_VALUES
+    with pytest.raises(ConfigError, match='range_doppler_map'):
+        ImagingPipeline(config, ImagingParams(range_doppler_map=True, range_fft_size=4096,
+                                              doppler_fft_size=1024))
+    ImagingPipeline(config, ImagingParams(range_fft_size=4096, doppler_fft_size=1024))

@@ -35,6 +35,8 @@ def test_empty_and_degenerate_inputs_still_draw(tmp_path: Path) -> None:
     coarse = plots.AngleSpectrum(azimuth.ravel(), elevation.ravel(), np.zeros(azimuth.size),
                                  0.12, 0.12)
     assert is_png(plots.plot_angle_spectra(coarse, None, tmp_path / 'angles.png'))
+    assert is_png(plots.plot_range_doppler(np.full((96, 1), -400.0, np.float32), ranges, 0.1,
+                                           tmp_path / 'range_doppler_flat.png'))
     assert is_png(plots.plot_etbf_trajectory(np.zeros(0, complex), tmp_path / 'iq.png'))
     series = plots.MotionSeries(np.arange(5.0), np.zeros(5), np.full(5, np.nan), 'track 0')
     assert is_png(plots.plot_motion([series], tmp_path / 'motion.png', truth=series))

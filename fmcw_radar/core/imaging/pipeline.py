@@ -55,6 +55,10 @@ from fmcw_radar.core.imaging.range_processing import (
     remove_static_clutter,
 )
 
+#: Most values (range bins x channels x Doppler bins) of the range-Doppler map's FFT: a bound
+#: on its memory (128 MB of complex64); the IWR6843 preset needs 0.44 M.
+MAX_RANGE_DOPPLER_VALUES = 1 << 24
+
 #: The error of a frame the pipeline cannot process: the same class as FrameError (one frame
 #: validator, :func:`fmcw_radar.core.frame.check_samples`); the name is kept for callers.
 ImagingError = FrameError
@@ -194,6 +198,14 @@ class ImagingPipeline:
         self.slot_offsets_s = slot_offsets_s(config)
         self.doppler_fft_size = doppler_fft_size(config.chirps_per_frame,
                                                  params.doppler_fft_size)
+        map_values = num_bins * config.num_virtual * self.doppler_fft_size
+        if params.range_doppler_map and map_values > MAX_RANGE_DOPPLER_VALUES:
+            raise ConfigError('imaging.range_doppler_map', True,
+                              f'off for this configuration: its Doppler FFT over every range '
+                              f'bin holds {num_bins} x {config.num_virtual} x '
+                              f'{self.doppler_fft_size} values, more than '
+                              f'{MAX_RANGE_DOPPLER_VALUES} (reduce range_fft_size or '
+                              'doppler_fft_size)')
         self.counters = {'frames': 0, 'rejected_frames': 0, 'points': 0}
         self.chirp_mean_cutoff_mps = chirp_mean_cutoff_mps(config)
         self.clutter_mode = resolve_clutter_mode(params.clutter_removal, config,
