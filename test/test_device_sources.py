@@ -265,3 +265,32 @@ def test_streaming_source_survives_a_failing_consumer() -> None:
     with source:
         assert done.wait(3)
     assert source.stats().callback_errors == 1 and source.stats().frames == 3
+
+
+def test_capture_frames_counts_complete_frames_only(tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture) -> None:
+    """``--frames N`` stops after N complete frames; zero-filled ones are written, not counted."""
+    import dataclasses
+
+    from fmcw_radar.core.device.paced import PacedFrameSource
+    from fmcw_radar.core.io import read_frames
+
+    config = load_radar_config('bgt60tr13c_60ghz')
+    counter = iter(range(100))
+
+    def factory(settings, context):
+        def on_frame(frame) -> None:   # every other frame arrives with missing bytes
+            context.on_frame(dataclasses.replace(frame, missing_bytes=64 * (frame.sequence % 2)))
+
+        return PacedFrameSource(lambda: np.full(config.frame_shape, next(counter), np.float32),
+                                0.01, on_frame, config=config, kind='ifx')
+
+    original = SOURCES['ifx']
+    register_source('ifx', factory)
+    try:
+        assert cli_main(['capture', '--source', 'ifx', '--out', str(tmp_path / 'bag'),
+                         '--frames', '3', '--quiet']) == 0
+    finally:
+        register_source('ifx', original)
+    assert '5 frames written (2 zero-filled)' in capsys.readouterr().out
+    assert len(list(read_frames(tmp_path / 'bag'))) == 5

@@ -100,13 +100,14 @@ def _run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     written = 0
+    complete = 0      # written frames with every byte (--frames counts these)
     unwritable = 0
     deadline = time.monotonic() + args.duration if args.duration else float('inf')
     with BagWriter(args.out, storage=args.storage) as bag:
         source.start()
         try:
             while not stop.is_set() and time.monotonic() < deadline and \
-                    (args.frames is None or written < args.frames):
+                    (args.frames is None or complete < args.frames):
                 try:
                     frame = frames.get(timeout=0.1)
                 except queue.Empty:
@@ -122,13 +123,15 @@ def _run(args: argparse.Namespace) -> int:
                     on_event('warn', f'frame {frame.sequence} not written: {error}')
                     continue
                 written += 1
+                complete += frame.missing_bytes == 0
         finally:
             source.stop()
             if written == 0:
                 bag.write_config(config, time.time_ns())
     stats = source.stats()
     extras = ', '.join(f'{key} {value}' for key, value in stats.extras.items())
-    print(f'{args.out}: {written} frames written; good {stats.frames}, incomplete '
+    zero_filled = f' ({written - complete} zero-filled)' if written > complete else ''
+    print(f'{args.out}: {written} frames written{zero_filled}; good {stats.frames}, incomplete '
           f'{stats.incomplete}, lost {stats.lost}, corrupt {stats.corrupt}, reconnects '
           f'{stats.reconnects}, dropped by the writer {dropped}, not written {unwritable}'
           + (f' ({extras})' if extras else '')
