@@ -54,3 +54,15 @@
       max_saturation_share: 0.01
       # ADC full scale (|x| >= it is saturated); 0: unknown, flat runs at the extremes count
       adc_rail: 0.0
+      # a track (and each new segment) reports only once stable this long (s)
+      settle_s: 1.0
+      # largest velocity change across a stretch without valid samples (m/s); longer
+      # stretches than lambda / (4 * this) start a new segment
+      gap_velocity_bound_mps: 0.01
+      # periodic motion (vibration, breathing, heart rate): sliding window and update (s)
+      periodic_window_s: 20.0
+      periodic_update_s: 1.0
+      # rate the displacement is resampled to for the spectrum (Hz)
+      periodic_sample_rate_hz: 200.0
+      # confidence a breathing or heart rate needs to be published (0..1)
+      vital_min_confidence: 0.5

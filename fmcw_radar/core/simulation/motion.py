@@ -2,7 +2,7 @@
 
 A target moves along its line of sight. Its range is
 
-    R(t) = R0 + x(t) + A sin(2 pi f t + phi),
+    R(t) = R0 + x(t) + sum_j A_j sin(2 pi f_j t + phi_j),
 
 with ``x`` the piecewise-quadratic displacement of the segments: segment ``i`` starts at
 ``t_i = sum of the earlier durations`` with velocity ``v_i`` (continuous, or set by the
@@ -37,6 +37,8 @@ class MotionProfile:
         Velocity before the first segment (and for t < 0).
     vibration_amplitude_m, vibration_frequency_hz, vibration_phase_rad : float
         Sinusoidal vibration added to the range.
+    extra_vibrations : tuple of (amplitude_m, frequency_hz, phase_rad)
+        More sinusoids added to the range (a heartbeat on top of breathing).
     """
 
     initial_range_m: float
@@ -48,12 +50,15 @@ class MotionProfile:
     vibration_amplitude_m: float = 0.0
     vibration_frequency_hz: float = 0.0
     vibration_phase_rad: float = 0.0
+    extra_vibrations: tuple[tuple[float, float, float], ...] = ()
 
     @classmethod
     def from_segments(cls, initial_range_m: float, initial_velocity_mps: float,
                       segments: tuple[MotionSegment, ...] = (),
                       vibration_amplitude_m: float = 0.0, vibration_frequency_hz: float = 0.0,
-                      vibration_phase_rad: float = 0.0) -> MotionProfile:
+                      vibration_phase_rad: float = 0.0,
+                      extra_vibrations: tuple[tuple[float, float, float], ...] = ()
+                      ) -> MotionProfile:
         """Integrate the segments once (a handful) into per-segment start states."""
         starts = [0.0]
         velocities = [initial_velocity_mps]
@@ -79,15 +84,18 @@ class MotionProfile:
                    accelerations_mps2=np.asarray(accelerations),
                    vibration_amplitude_m=vibration_amplitude_m,
                    vibration_frequency_hz=vibration_frequency_hz,
-                   vibration_phase_rad=vibration_phase_rad)
+                   vibration_phase_rad=vibration_phase_rad,
+                   extra_vibrations=tuple(extra_vibrations))
 
     @classmethod
     def from_target(cls, target: Target) -> MotionProfile:
         """The motion described by a scenario target."""
         vibration = target.vibration
+        extra = tuple((v.amplitude_m, v.frequency_hz, v.phase_rad)
+                      for v in target.extra_vibrations)
         return cls.from_segments(target.range_m, target.velocity_mps, target.segments,
                                  vibration.amplitude_m, vibration.frequency_hz,
-                                 vibration.phase_rad)
+                                 vibration.phase_rad, extra)
 
     def _segment_state(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Segment index holding each time, time since its start, and whether t < 0."""
@@ -116,10 +124,18 @@ class MotionProfile:
         index, elapsed, before = self._segment_state(times)
         velocity = self.start_velocities_mps[index] + self.accelerations_mps2[index] * elapsed
         velocity = np.where(before, self.initial_velocity_mps, velocity)
-        omega = 2 * np.pi * self.vibration_frequency_hz
-        return velocity + self.vibration_amplitude_m * omega * np.cos(
-            omega * times + self.vibration_phase_rad)
+        for amplitude, frequency, phase in self._sinusoids():
+            omega = 2 * np.pi * frequency
+            velocity = velocity + amplitude * omega * np.cos(omega * times + phase)
+        return velocity
+
+    def _sinusoids(self) -> tuple[tuple[float, float, float], ...]:
+        """Every vibration as (amplitude m, frequency Hz, phase rad); a handful at most."""
+        return ((self.vibration_amplitude_m, self.vibration_frequency_hz,
+                 self.vibration_phase_rad),) + self.extra_vibrations
 
     def _vibration(self, times: np.ndarray) -> np.ndarray:
-        omega = 2 * np.pi * self.vibration_frequency_hz
-        return self.vibration_amplitude_m * np.sin(omega * times + self.vibration_phase_rad)
+        total = np.zeros_like(times, dtype=float)
+        for amplitude, frequency, phase in self._sinusoids():
+            total = total + amplitude * np.sin(2 * np.pi * frequency * times + phase)
+        return total

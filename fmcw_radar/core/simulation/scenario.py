@@ -142,7 +142,8 @@ class Target(_AnglesInRadians):
 
     Range at time t (seconds since the scenario start, frame 0 chirp 0) is
     ``range_m + velocity_mps t`` modified by ``segments`` (back to back from t = 0; after the
-    last one the final velocity is held), plus ``vibration`` (``motion.MotionProfile``).
+    last one the final velocity is held), plus ``vibration`` and any ``extra_vibrations``
+    (``motion.MotionProfile``).
     Positive velocity: receding.
     """
 
@@ -163,12 +164,17 @@ class Target(_AnglesInRadians):
         'piecewise constant-acceleration motion, back to back from t = 0'))
     vibration: Vibration = field(default=Vibration(), metadata=spec(
         'sinusoidal vibration on top of the motion'))
+    extra_vibrations: tuple[Vibration, ...] = field(default=(), metadata=spec(
+        'more sinusoids added to the vibration (e.g. a heartbeat on top of breathing)'))
     name: str = field(default='', metadata=spec('label used in the ground truth'))
 
     def validate(self, prefix: str) -> None:
         if len(self.segments) > MAX_SEGMENTS:
             raise ConfigError(f'{prefix}.segments', len(self.segments),
                               f'at most {MAX_SEGMENTS} segments')
+        if len(self.extra_vibrations) > MAX_SEGMENTS:
+            raise ConfigError(f'{prefix}.extra_vibrations', len(self.extra_vibrations),
+                              f'at most {MAX_SEGMENTS} sinusoids')
 
 
 @dataclass(frozen=True)

@@ -43,6 +43,9 @@ class TrackOutput:
         The ellipse the phases were read from.
     failure : InvalidReason or None
         The test that failed, its measured value and limit (None when valid).
+    segment : int
+        Continuity segment (0, 1, ...): within one the displacement is continuous; a new one
+        starts after a gap too long to unwrap through, and its displacement restarts at 0.
     """
 
     track_id: int
@@ -58,6 +61,7 @@ class TrackOutput:
     iq: np.ndarray
     ellipse: Ellipse | None = None
     failure: InvalidReason | None = None
+    segment: int = 0
 
 
 def invalid_output(track_id: int, channel: int, times: np.ndarray, reason: InvalidReason,

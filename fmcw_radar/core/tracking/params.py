@@ -85,6 +85,25 @@ class TrackingParams:
         'ADC full scale: samples with |x| >= this are saturated (0, unknown: flat runs of 3 or '
         'more samples at the frame\'s extreme values count)', min=0.0))
 
+    settle_s: float = field(default=1.0, metadata=spec(
+        'a track (and each new segment) reports only once its fit and unwrap have been stable '
+        'this long', min=0.0, max=60.0, unit='s'))
+    gap_velocity_bound_mps: float = field(default=0.01, metadata=spec(
+        'largest change of the line-of-sight velocity across a stretch without valid samples; '
+        'a stretch longer than lambda / (4 * this) cannot be unwrapped through and starts a '
+        'new segment', gt=0.0, max=100.0, unit='m/s'))
+    periodic_window_s: float = field(default=20.0, metadata=spec(
+        'sliding window of the periodic-motion estimate (vibration, breathing, heart rate)',
+        gt=0.0, max=600.0, unit='s'))
+    periodic_update_s: float = field(default=1.0, metadata=spec(
+        'time between periodic-motion estimates', gt=0.0, max=1.0, unit='s'))
+    periodic_sample_rate_hz: float = field(default=200.0, metadata=spec(
+        'rate the displacement is resampled to for the periodic-motion spectrum (frequencies '
+        'up to half of it)', gt=0.0, max=10000.0, unit='Hz'))
+    vital_min_confidence: float = field(default=0.5, metadata=spec(
+        'confidence (share of the band power in the peak) a breathing or heart rate needs to '
+        'be published', min=0.0, max=1.0))
+
     def validate(self, prefix: str) -> None:
         """Cross-field checks."""
         key = f'{prefix}.' if prefix else ''

@@ -1,0 +1,172 @@
+"""Periodic motion of a track (vibration, breathing, heart rate): the estimator alone on
+synthetic displacement, and through the tracker on seeded simulations at 24 and 60 GHz with
+the issue's thresholds."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from fmcw_radar.core.config import load_radar_config
+from fmcw_radar.core.simulation import Noise, Reflector, Scenario, Simulator, Target, Vibration
+from fmcw_radar.core.tracking import Tracker, TrackingParams
+from fmcw_radar.core.tracking.periodic import (
+    HARMONICS,
+    PeriodicMotion,
+    PeriodicTracks,
+    estimate_periodic,
+)
+
+WINDOW_S = 20.0
+
+
+def _feed(estimator: PeriodicMotion, times: np.ndarray, values: np.ndarray, per_frame: int,
+          segment: int = 0) -> list:
+    estimates = []
+    for start in range(0, times.size, per_frame):
+        estimate = estimator.add(times[start:start + per_frame],
+                                 values[start:start + per_frame], segment)
+        if estimate is not None:
+            estimates.append(estimate)
+    return estimates
+
+
+# ---- the estimator alone -------------------------------------------------------------------
+def test_estimator_sine_frequency_amplitudes_and_update_rate() -> None:
+    rng = np.random.default_rng(0)
+    times = np.arange(0.0, 30.0, 0.004)
+    values = 1.5e-3 * np.sin(2 * np.pi * 2.3 * times + 0.4) + 2e-4 * times \
+        + 5e-6 * rng.standard_normal(times.size)               # a drift, removed
+    estimates = _feed(PeriodicMotion(window_s=WINDOW_S), times, values, 64)
+    # First estimate once half a window is in; then at least once a second.
+    assert estimates[0].time_s == pytest.approx(WINDOW_S / 2, abs=0.3)
+    assert np.max(np.diff([e.time_s for e in estimates])) <= 1.0 + 0.26
+    last = estimates[-1]
+    assert last.window_s == pytest.approx(WINDOW_S, abs=0.01)
+    assert last.dominant_frequency_hz == pytest.approx(2.3, rel=1e-3)
+    assert last.peak_to_peak_m == pytest.approx(3e-3, rel=0.01)
+    assert last.rms_m == pytest.approx(1.5e-3 / np.sqrt(2), rel=0.01)
+    # A plate vibrating at 2.3 Hz is not a breathing person.
+    assert last.breathing_confidence < 0.1 and np.isnan(last.heart_rate_hz)
+    assert PeriodicMotion().breathing_rate(last) is None
+
+
+def test_estimator_new_segment_restarts_the_window() -> None:
+    times = np.arange(0.0, 40.0, 0.05)
+    values = 1e-3 * np.sin(2 * np.pi * 0.3 * times)
+    estimator = PeriodicMotion(window_s=WINDOW_S)
+    first = _feed(estimator, times[:400], values[:400], 2)
+    assert first
+    # The displacement restarts (segment 1, another offset): nothing until half a window.
+    later = _feed(estimator, times[400:], values[400:] + 5e-3, 2, segment=1)
+    assert later[0].time_s >= times[400] + WINDOW_S / 2 - 0.1
+    assert later[-1].breathing_rate_hz == pytest.approx(0.3, abs=1 / 60)
+
+
+def test_estimator_rejects_breathing_harmonics_in_the_heart_band() -> None:
+    """A breathing waveform that is not a sine (sharper exhalation) puts its harmonics into
+    0.8-3 Hz, stronger than the heartbeat: the heart rate must still be the heartbeat's."""
+    rate = 50.0
+    t = np.arange(0.0, WINDOW_S, 1 / rate)
+    breathing_hz, heart_hz = 0.33, 1.45
+    breathing = 3e-3 * np.sin(2 * np.pi * breathing_hz * t)
+    for order in range(2, HARMONICS + 1):
+        breathing += 1.2e-3 / order * np.sin(2 * np.pi * order * breathing_hz * t + order)
+    heart = 0.2e-3 * np.sin(2 * np.pi * heart_hz * t)
+    estimate = estimate_periodic(breathing + heart, rate)
+    assert estimate.breathing_rate_hz == pytest.approx(breathing_hz, abs=1 / 60)
+    assert estimate.heart_rate_hz == pytest.approx(heart_hz, abs=3 / 60)
+    assert estimate.heart_confidence > 0.5
+    # Without the rejection the largest heart-band peak is a harmonic (the third, 0.99 Hz,
+    # 0.4 mm, twice the heartbeat): the check is not vacuous.
+    band = (estimate.frequencies_hz > 0.8) & (estimate.frequencies_hz < 3.0)
+    strongest = estimate.frequencies_hz[band][np.argmax(estimate.spectrum_m[band])]
+    assert abs(strongest - heart_hz) > 0.1
+
+
+def test_estimator_memory_is_bounded() -> None:
+    estimator = PeriodicMotion(window_s=2.0, sample_rate_hz=100.0)
+    times = np.arange(0.0, 60.0, 1e-3)
+    _feed(estimator, times, np.sin(times), 500)
+    assert estimator._index.size <= 200
+
+
+# ---- through the tracker ---------------------------------------------------------------------
+def _run(radar, target: Target, seconds: float, seed: int, params: TrackingParams) -> list:
+    # The motion paper's noise (-20 dBW per sample) at 24 GHz, 30 dB per chirp at 60 GHz.
+    noise = Noise(power_dbw=-20.0) if radar == 'bgt24_24ghz' else Noise(snr_db=30.0)
+    scenario = Scenario(radar=radar, duration_s=seconds, seed=seed, noise=noise,
+                        targets=(target,), clutter=(Reflector(range_m=target.range_m + 1.7,
+                                                              amplitude=0.5),))
+    sim = Simulator(scenario)
+    tracker = Tracker(sim.config, params)
+    periodic = PeriodicTracks(params, tracker.channels[0])
+    assert params.periodic_window_s == WINDOW_S
+    estimates = []
+    for index in range(sim.num_frames):
+        made = periodic.add(tracker.update(sim.frame(index)))
+        if 0 in made:
+            estimates.append(made[0])
+    return estimates
+
+
+@pytest.mark.parametrize('amplitude_m, frequency_hz', [(2e-3, 1.0), (0.5e-3, 7.0)])
+def test_vibration_frequency_and_amplitude_24ghz(amplitude_m: float, frequency_hz: float
+                                                 ) -> None:
+    target = Target(range_m=1.5, vibration=Vibration(amplitude_m=amplitude_m,
+                                                     frequency_hz=frequency_hz))
+    estimates = _run('bgt24_24ghz', target, WINDOW_S + 4.0, 4,
+                     TrackingParams(initial_ranges_m=(1.5,)))
+    last = estimates[-1]
+    assert last.window_s >= WINDOW_S - 0.1
+    assert last.dominant_frequency_hz == pytest.approx(frequency_hz, rel=0.01)
+    assert last.peak_to_peak_m == pytest.approx(2 * amplitude_m, rel=0.05)
+    assert last.rms_m == pytest.approx(amplitude_m / np.sqrt(2), rel=0.05)
+
+
+def _sixty_ghz():
+    """IWR6843-like 60 GHz profile with one TX and 16 chirps per 50 ms frame (cheap)."""
+    config = load_radar_config('iwr6843_60ghz')
+    return replace(config, profile=replace(config.profile, chirps_per_frame=16, tx_order=(0,)))
+
+
+def _vital_cases(count: int, seed: int, nearest_m: float = 0.5
+                 ) -> list[tuple[float, float, float, float]]:
+    """Seeded (range m, breathing Hz, heart Hz, heart amplitude m) in the issue's ranges
+    (from ``nearest_m`` to 1.5 m),
+    the heart at least 1.5 frequency resolutions from breathing harmonics 2..4 (closer, no
+    single window can tell them apart: docs/tracking.md)."""
+    rng = np.random.default_rng(seed)
+    cases = []
+    while len(cases) < count:
+        range_m, breathing, heart = rng.uniform(nearest_m, 1.5), rng.uniform(0.15, 0.5), \
+            rng.uniform(1.0, 1.7)
+        if np.min(np.abs(heart - breathing * np.arange(2, HARMONICS + 1))) < 1.5 / WINDOW_S:
+            continue
+        cases.append((range_m, breathing, heart, rng.uniform(0.2e-3, 0.5e-3)))
+    return cases
+
+
+@pytest.mark.parametrize('radar', ['bgt24_24ghz', '60ghz'])
+def test_breathing_and_heart_rate_after_one_window(radar: str) -> None:
+    config = _sixty_ghz() if radar == '60ghz' else radar
+    # The 24 GHz preset's range bins are 1 m wide (150 MHz): 0.5 m sits next to DC, below the
+    # first usable bin, so its cases start at 1 m.
+    nearest = 0.5 if radar == '60ghz' else 1.0
+    cases = _vital_cases(3, 21 if radar == '60ghz' else 22, nearest)
+    for index, (range_m, breathing, heart, heart_m) in enumerate(cases):
+        target = Target(range_m=range_m, vibration=Vibration(amplitude_m=4e-3,
+                                                             frequency_hz=breathing),
+                        extra_vibrations=(Vibration(amplitude_m=heart_m, frequency_hz=heart,
+                                                    phase_deg=40.0),))
+        estimates = _run(config, target, 3.0 + WINDOW_S + 1.5, 30 + index, TrackingParams())
+        full = [e for e in estimates if e.window_s >= WINDOW_S - 0.1]
+        assert full, (radar, index)
+        last = full[0]                                   # after one window
+        estimator = PeriodicMotion()
+        assert estimator.breathing_rate(last) is not None, last.breathing_confidence
+        assert estimator.heart_rate(last) is not None, last.heart_confidence
+        assert abs(last.breathing_rate_hz - breathing) * 60 < 1.0, (radar, index)
+        assert abs(last.heart_rate_hz - heart) * 60 < 3.0, (radar, index)
