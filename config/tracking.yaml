@@ -55,7 +55,7 @@
       # ADC full scale (|x| >= it is saturated); 0: unknown, flat runs at the extremes count
       adc_rail: 0.0
       # a track (and each new segment) reports only once stable this long (s)
-      settle_s: 1.0
+      settle_s: 0.25
       # largest velocity change across a stretch without valid samples (m/s); longer
       # stretches than lambda / (4 * this) start a new segment
       gap_velocity_bound_mps: 0.01

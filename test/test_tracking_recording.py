@@ -25,16 +25,19 @@ PERSON = TrackingParams(channels=())
 
 
 def _dominant_frequency(times: np.ndarray, values: np.ndarray) -> tuple[float, float]:
-    """Peak frequency (Hz) of a detrended series and the share of power within 0.06 Hz."""
+    """Peak frequency (Hz) of a detrended series and the share of power in its main lobe."""
     step = 0.05
     grid = np.arange(times[0], times[-1], step)
     series = np.interp(grid, times, values)
     series = series - np.polyval(np.polyfit(grid, series, 1), grid)
-    power = np.abs(np.fft.rfft(series * np.hanning(series.size))) ** 2
-    frequency = np.fft.rfftfreq(series.size, step)
+    # Zero-padded 8 times: the share does not depend on where the peak falls between bins.
+    size = 8 * series.size
+    power = np.abs(np.fft.rfft(series * np.hanning(series.size), size)) ** 2
+    frequency = np.fft.rfftfreq(size, step)
     band = (frequency >= 0.05) & (frequency <= 2.0)
     peak = float(frequency[band][np.argmax(power[band])])
-    near = band & (np.abs(frequency - peak) <= 0.06)
+    # The Hann window's main lobe: +-2 frequency resolutions of the series.
+    near = band & (np.abs(frequency - peak) <= 2 / (grid[-1] - grid[0]))
     return peak, float(power[near].sum() / power[band].sum())
 
 
@@ -42,15 +45,22 @@ def _dominant_frequency(times: np.ndarray, values: np.ndarray) -> tuple[float, f
 def tracked(shared_data: Path) -> tuple[Tracker, dict[int, tuple[np.ndarray, np.ndarray]]]:
     config, frames = load_ifx_recording(shared_data / 'ifx_bgt60tr13c_breathing')
     tracker = Tracker(config, PERSON)
-    series: dict[int, tuple[list, list]] = {}
+    series: dict[int, tuple[list, list, list]] = {}
     for frame in frames:
         for output in tracker.update(frame):
             assert output.track_id == 0
-            times, values = series.setdefault(output.channel, ([], []))
+            times, values, segments = series.setdefault(output.channel, ([], [], []))
             times.append(output.times_s)
             values.append(output.displacement_m)
-    return tracker, {channel: (np.concatenate(t), np.concatenate(v))
-                     for channel, (t, v) in series.items()}
+            segments.append(np.full(output.times_s.size, output.segment))
+    return tracker, {channel: (np.concatenate(t), np.concatenate(v), np.concatenate(k))
+                     for channel, (t, v, k) in series.items()}
+
+
+def _longest_segment(segments: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Mask of the valid samples of the segment with the most of them."""
+    counts = np.bincount(segments[valid])
+    return valid & (segments == int(np.argmax(counts)))
 
 
 def test_recording_finds_the_person_on_its_own(tracked) -> None:
@@ -65,9 +75,12 @@ def test_recording_finds_the_person_on_its_own(tracked) -> None:
 
 def test_recording_breathing_is_periodic_on_each_receiver(tracked) -> None:
     _, series = tracked
-    for times, displacement in series.values():
+    for times, displacement, segments in series.values():
         valid = np.isfinite(displacement)
         assert valid.mean() > 0.8
+        # Each segment has its own origin: look at the longest (most of the recording).
+        valid = _longest_segment(segments, valid)
+        assert np.ptp(times[valid]) > 8.0
         frequency, share = _dominant_frequency(times[valid], displacement[valid])
         assert 0.1 <= frequency <= 0.5                     # 6 to 30 breaths a minute
         assert share > 0.6                                 # one clear rhythm
@@ -76,9 +89,18 @@ def test_recording_breathing_is_periodic_on_each_receiver(tracked) -> None:
 
 
 def test_recording_receivers_agree(tracked) -> None:
+    """Within segments the receivers see the same motion. Compared on the longest stretch
+    in which every receiver stays in one segment (each has its own origin there)."""
     _, series = tracked
-    valid = np.all([np.isfinite(values) for _, values in series.values()], axis=0)
+    valid = np.all([np.isfinite(values) for _, values, _ in series.values()], axis=0)
     assert valid.mean() > 0.8
-    stacked = np.stack([values[valid] for _, values in series.values()])
+    times = next(iter(series.values()))[0]
+    labels = np.stack([segments for _, _, segments in series.values()], axis=1)
+    change = np.r_[True, np.any(labels[1:] != labels[:-1], axis=1) | ~valid[1:] | ~valid[:-1]]
+    run = np.cumsum(change)
+    counts = np.bincount(run[valid])
+    longest = valid & (run == int(np.argmax(counts)))
+    assert np.ptp(times[longest]) > 8.0
+    stacked = np.stack([values[longest] for _, values, _ in series.values()])
     correlation = np.corrcoef(stacked)[np.triu_indices(3, 1)]
     assert np.all(correlation > 0.9), f'receiver correlations {np.round(correlation, 3)}'

@@ -316,14 +316,17 @@ def test_complex_samples_every_channel_across_frame_gaps() -> None:
     for channel, parts in errors.items():
         error = np.concatenate(parts)
         valid = np.isfinite(error)
-        assert valid.mean() > 0.95, channel
+        # The first frame locates the ellipse, the next settle_s (0.25 s of the 2 s) settle.
+        assert valid.mean() > 0.95 - TrackingParams().settle_s / 2.0, channel
         assert np.max(np.abs(error[valid])) < 0.15e-3, (channel, np.max(np.abs(error[valid])))
 
 
 # ---- lost frames, jittered chirps, bad frames ---------------------------------------------
 def test_lost_frames_and_chirp_jitter_keep_the_displacement() -> None:
     """Frames lost in transport (a 0.5 s gap: 10 mm of motion, more than lambda / 4) and
-    jittered chirp times are followed through the chirps' own timestamps."""
+    jittered chirp times are followed through the chirps' own timestamps. The object moves
+    steadily, and says so: with ``gap_velocity_bound_mps`` 4 mm/s the unwrapping may bridge
+    lambda / (4 * 4 mm/s) = 0.78 s (the default, 10 mm/s, would start a new segment)."""
     from dataclasses import replace
 
     target = Target(range_m=1.5, velocity_mps=0.02)
@@ -332,7 +335,8 @@ def test_lost_frames_and_chirp_jitter_keep_the_displacement() -> None:
     sim = Simulator(scenario)
     profile = MotionProfile.from_target(target)
     rng = np.random.default_rng(9)
-    tracker = Tracker(sim.config, TrackingParams(initial_ranges_m=(1.5,)))
+    tracker = Tracker(sim.config, TrackingParams(initial_ranges_m=(1.5,),
+                                                 gap_velocity_bound_mps=0.004))
     errors = []
     for index in range(sim.num_frames):
         if index in (12, 13, 25):

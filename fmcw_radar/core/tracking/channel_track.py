@@ -11,7 +11,7 @@ window, else the known-shape arc fit, each judged against the quality thresholds
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -52,6 +52,12 @@ REFIT_MIN_GAIN = 1.1
 #: Share of the circle the fit window's phases must cover for a free fit (else: arc mode).
 FULL_COVERAGE_SHARE = 0.9
 
+#: Smallest median normalised radius of a frame's chirps on the ellipse: below it the echo
+#: has dropped out (the points sit at the clutter centre, their phases are noise: at the
+#: 12 dB trajectory SNR the noise alone reaches about 0.25). A distorted (spiral) trajectory
+#: stays mostly above it (on the Infineon recording 4 frames of 256 per receiver fall below).
+MIN_CHIRP_RADIUS = 0.25
+
 #: Chirps a line is fitted to for the phase at the track's first chirp.
 ORIGIN_FIT_CHIRPS = 32
 
@@ -77,6 +83,9 @@ class TrackSettings:
         Longest history a track keeps (s).
     max_bin : int
         One past the highest usable range bin.
+    normal_gap_s : float
+        Longest spacing between consecutive chirps of one channel in normal operation (the
+        gap between frames, or the chirp loop): longer ones mean lost or invalid frames.
     reference_chirps : int
         Most published chirps a new fit is aligned to.
     """
@@ -87,7 +96,14 @@ class TrackSettings:
     wavelength_m: float
     history_s: float
     max_bin: int
+    normal_gap_s: float = 0.0
     reference_chirps: int = REFERENCE_CHIRPS
+
+    @property
+    def unwrappable_gap_s(self) -> float:
+        """Longest stretch without valid samples the unwrapping may bridge: the velocity may
+        change by ``gap_velocity_bound_mps`` over it, which must move less than lambda / 4."""
+        return self.wavelength_m / (4 * self.params.gap_velocity_bound_mps)
 
 
 @dataclass
@@ -144,8 +160,12 @@ class ChannelTrack:
     fit: Fit | None = None
     last_displacement: float = 0.0
     bin_offset: int = 0              # tracked bin minus the object's nearest bin (eq 22)
-    origin_in_history: bool = True   # the track's first chirp is still buffered, same bin
+    origin_in_history: bool = True   # the segment's first chirp is still buffered, same bin
     had_free_fit: bool = False
+    segment: int = 0                 # continuity segment (a new one after an unbridged gap)
+    segment_start_s: float = -np.inf
+    stable_since_s: float | None = None  # first chirp of the present stable stretch
+    reporting: bool = False          # settled: the segment's values are reported
 
     @property
     def params(self) -> TrackingParams:
@@ -173,6 +193,7 @@ class ChannelTrack:
         self.phase = np.concatenate([self.phase, np.full(count, np.nan)])
         self.trim()
         new = slice(self.times.size - count, self.times.size)
+        self._bridge_gap(count)
         fit, why = self.refit(count)
         if fit is not None:
             self.extend_phase(fit, count)
@@ -183,16 +204,38 @@ class ChannelTrack:
         quality = TrackQuality(saturation_share=saturation, range_bin=self.bin,
                                fit_mode=fit.mode if fit else 'none',
                                span_rad=fit.span_rad if fit else 0.0)
+        failure: InvalidReason | None = None
+        if fit is not None:
+            radius = self._new_radius(fit, count)
+            dropped = below('chirp radius', radius, MIN_CHIRP_RADIUS,
+                            detail="the echo dropped out: this frame's chirps sit near the "
+                                   "ellipse's centre (normalised radius)")
+            if dropped is not None:
+                # Their phases are noise: not published (the next valid frame unwraps from
+                # the last good chirp, or starts a new segment after a long drop-out).
+                self.phase[new] = np.nan
+                why = dropped
         if saturation > p.max_saturation_share:
-            return invalid_output(
-                self.track_id, self.channel, report_times,
-                InvalidReason('ADC saturation', 100 * saturation, 100 * p.max_saturation_share,
-                              'above', '%', 'share of samples at the rails'), quality, iq)
-        if fit is None or self.phase_origin is None or not np.all(np.isfinite(
+            failure = InvalidReason('ADC saturation', 100 * saturation,
+                                    100 * p.max_saturation_share, 'above', '%',
+                                    'share of samples at the rails')
+        elif fit is None or self.phase_origin is None or not np.all(np.isfinite(
                 self.phase[new])):
-            return invalid_output(self.track_id, self.channel, report_times,
-                                  why or InvalidReason('ellipse fit', detail='no ellipse yet'),
-                                  quality, iq)
+            failure = why or InvalidReason('ellipse fit', detail='no phase for these chirps')
+        if failure is not None:
+            if not self.reporting:
+                self.stable_since_s = None       # settling starts again
+            return self._invalid(report_times, failure, quality, iq)
+        assert fit is not None and self.phase_origin is not None
+        if self.stable_since_s is None:
+            self.stable_since_s = float(report_times[0])
+        if not self.reporting:
+            stable_s = float(report_times[-1]) - self.stable_since_s
+            settling = below('settling', stable_s, p.settle_s, 's',
+                             'fit and unwrap stable for too short a time')
+            if settling is not None:
+                return self._invalid(report_times, settling, quality, iq)
+            self._start_reporting(self.times.size - report_last)
         residual, snr_db = fit.residual, fit.snr_db
         quality = TrackQuality(residual, snr_db, saturation, fit.mode, fit.span_rad, self.bin)
         displacement_all = phase_to_displacement(self.phase - self.phase_origin,
@@ -207,7 +250,55 @@ class ChannelTrack:
         self.shift_bin()
         return TrackOutput(self.track_id, self.channel, report_times, displacement,
                            velocity, velocity_times, ranges, True, '', quality, iq,
-                           fit.ellipse)
+                           fit.ellipse, None, self.segment)
+
+    def _new_radius(self, fit: Fit, count: int) -> float:
+        """Median normalised radius of the new chirps on ``fit`` (1 on the ellipse)."""
+        u, v = fit.ellipse.normalized(self.points[-count:, 1])
+        radius = np.hypot(u, v)
+        radius = radius[np.isfinite(radius)]
+        return float(np.median(radius)) if radius.size else float('nan')
+
+    def _invalid(self, times: np.ndarray, failure: InvalidReason, quality: TrackQuality,
+                 iq: np.ndarray) -> TrackOutput:
+        output = invalid_output(self.track_id, self.channel, times, failure, quality, iq)
+        return replace(output, segment=self.segment)
+
+    def _bridge_gap(self, count: int) -> None:
+        """Start a new segment when the new chirps follow the last published one after a
+        stretch too long to unwrap through (lost or invalid frames)."""
+        published = np.flatnonzero(np.isfinite(self.phase[:-count]))
+        if published.size == 0 or count >= self.times.size:
+            return
+        gap = float(self.times[-count] - self.times[published[-1]])
+        settings = self.settings
+        if gap <= 1.5 * settings.normal_gap_s or gap <= settings.unwrappable_gap_s:
+            return
+        self.new_segment(float(self.times[-count]))
+
+    def new_segment(self, start_s: float) -> None:
+        """Forget the published phases: the displacement restarts at ``start_s``.
+
+        The fit is kept (the ellipse of the bin has not changed); the next phases are read on
+        it afresh, and the segment reports once it has settled again.
+        """
+        if self.reporting:               # numbered only once a segment has reported
+            self.segment += 1
+        self.phase[:] = np.nan
+        self.phase_origin = None
+        self.segment_start_s = start_s
+        self.origin_in_history = True
+        self.had_free_fit = False
+        self.stable_since_s = None
+        self.reporting = False
+
+    def _start_reporting(self, first: int) -> None:
+        """The segment has settled; from chirp ``first`` on its values are reported. A new
+        segment's displacement counts from that chirp (it reports exactly 0 there); the first
+        segment's from the track's start."""
+        self.reporting = True
+        if self.segment > 0 and np.isfinite(self.phase[first]):
+            self.phase_origin = float(self.phase[first])
 
     def trim(self) -> None:
         """Drop history older than the longest window (and beyond the chirp bound)."""
@@ -339,24 +430,31 @@ class ChannelTrack:
         return span if coverage >= FULL_COVERAGE_SHARE * TWO_PI else coverage
 
     def extend_phase(self, fit: Fit, count: int) -> None:
-        """Phases of the new chirps on ``fit``, continuous with the published ones."""
+        """Phases of the new chirps on ``fit``, continuous with the published ones of the
+        segment."""
         history = self.phase[:-count]
         reference = np.flatnonzero(np.isfinite(history))[-self.settings.reference_chirps:]
         z_new = self.points[-count:, 1]
         first_free = fit.mode == 'ellipse' and not self.had_free_fit
         if first_free:
             self.had_free_fit = True
+        previous_origin = self.phase_origin if self.phase_origin is not None else 0.0
         if reference.size == 0 or (first_free and self.origin_in_history):
-            # First ellipse, or the first free fit while the track's start is still buffered:
-            # read the whole history on it, so that the start-up (arc-mode) error does not
-            # persist in the displacement since the start.
-            z_all = self.points[:, 1]
-            finite = np.isfinite(z_all)
-            phase = np.full(z_all.size, np.nan)
-            phase[finite] = unwrap_history(self.times[finite], fit.ellipse.phase(z_all[finite]))
-            self.phase = phase
-            self.phase_origin = origin_phase(self.times[finite], phase[finite])
-            fit.offset_rad = 0.0
+            # First ellipse of the segment, or the first free fit while the segment's start is
+            # still buffered: read the segment's whole history on it, so that the start-up
+            # (arc-mode) error does not persist in the displacement. Once values have been
+            # reported this may correct them by less than lambda / 8 (the step is reported);
+            # a larger change starts a new segment.
+            self._read_history(fit)
+            if self.reporting and reference.size:
+                last = int(reference[-1])
+                before = float(history[last] - previous_origin)
+                after = float(self.phase[last] - self.phase_origin)
+                if not abs(after - before) < np.pi / 2:
+                    # The re-read would move what was reported by lambda / 8 or more (a
+                    # slip of the start-up reading, or of this one): a new segment instead.
+                    self.new_segment(float(self.times[-count]))
+                    self._read_history(fit)
             return
         z_ref = self.points[reference, 1]
         offset = np.angle(np.mean(np.exp(1j * (fit.ellipse.phase(z_ref) - history[reference]))))
@@ -365,6 +463,16 @@ class ChannelTrack:
         last = int(reference[-1])
         steps, rate = self.predictor(last, count)
         self.phase[-count:] = unwrap_from(new, float(history[last]), steps, rate)
+
+    def _read_history(self, fit: Fit) -> None:
+        """Read the segment's whole buffered history on ``fit``; its origin from there."""
+        z_all = self.points[:, 1]
+        finite = np.isfinite(z_all) & (self.times >= self.segment_start_s)
+        phase = np.full(z_all.size, np.nan)
+        phase[finite] = unwrap_history(self.times[finite], fit.ellipse.phase(z_all[finite]))
+        self.phase = phase
+        self.phase_origin = origin_phase(self.times[finite], phase[finite])
+        fit.offset_rad = 0.0
 
     def predictor(self, last: int, count: int) -> tuple[np.ndarray, float]:
         """Time steps of the new chirps (from the last published one) and the phase rate.

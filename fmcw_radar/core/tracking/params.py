@@ -85,7 +85,7 @@ class TrackingParams:
         'ADC full scale: samples with |x| >= this are saturated (0, unknown: flat runs of 3 or '
         'more samples at the frame\'s extreme values count)', min=0.0))
 
-    settle_s: float = field(default=1.0, metadata=spec(
+    settle_s: float = field(default=0.25, metadata=spec(
         'a track (and each new segment) reports only once its fit and unwrap have been stable '
         'this long', min=0.0, max=60.0, unit='s'))
     gap_velocity_bound_mps: float = field(default=0.01, metadata=spec(

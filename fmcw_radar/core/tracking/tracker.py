@@ -89,8 +89,11 @@ class Tracker:
         history_s = max(p.fit_window_s, p.velocity_window_s, p.acquisition_s) + \
             config.frame_period_s
         #: What every channel track shares.
+        loop = config.chirp_start_times_s[:, 0]
+        within = float(np.max(np.diff(loop))) if loop.size > 1 else 0.0
+        between = config.frame_period_s - float(loop[-1] - loop[0])
         self.settings = TrackSettings(config, p, bins_per_m, self.wavelength_m, history_s,
-                                      max_bin)
+                                      max_bin, normal_gap_s=max(within, between))
         self._tracks: list[ChannelTrack] = []
         self._acquisition = Acquisition(config, p, self.channels) \
             if not p.initial_ranges_m else None
