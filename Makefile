@@ -17,23 +17,35 @@ $(STAMP): requirements.txt constraints.txt
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt -c constraints.txt
 	touch $(STAMP)
 
-venv: $(STAMP)
+# The package itself, so that `. .venv/bin/activate` puts `fmcw-radar` (and driver_node,
+# imaging_node, tracking_node) on PATH, with its presets in .venv/share/fmcw_radar. Reinstalled
+# when a packaged file changes; the tests still import the working tree (PYTHONPATH above).
+PACKAGE_STAMP := $(VENV)/.installed-package
+PACKAGE_FILES := setup.py setup.cfg package.xml \
+	$(shell find fmcw_radar config launch rviz resource -type f ! -path '*/__pycache__/*')
+
+$(PACKAGE_STAMP): $(STAMP) $(PACKAGE_FILES)
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
+		--force-reinstall .
+	touch $(PACKAGE_STAMP)
+
+venv: $(PACKAGE_STAMP)
 
 # ruff, then mypy over fmcw_radar/ (settings in mypy.ini).
-lint: $(STAMP)
+lint: $(PACKAGE_STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/mypy
 
-test: $(STAMP) lint
+test: $(PACKAGE_STAMP) lint
 	$(PY) -m pytest -q
 
-demo: $(STAMP)
+demo: $(PACKAGE_STAMP)
 	$(PY) -m fmcw_radar demo --out demo_output
 
 BENCH_STAMP := $(VENV)/.installed-bench
 
 # Peer libraries compared against in the benchmarks only.
-$(BENCH_STAMP): $(STAMP) requirements-bench.txt
+$(BENCH_STAMP): $(PACKAGE_STAMP) requirements-bench.txt
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements-bench.txt -c constraints.txt
 	touch $(BENCH_STAMP)
 

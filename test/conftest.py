@@ -48,7 +48,7 @@ def colcon_install(tmp_path_factory: pytest.TempPathFactory) -> Path:
     source = workspace / 'src' / 'fmcw_radar'
     shutil.copytree(REPO_ROOT, source, ignore=shutil.ignore_patterns(
         '.venv', '.git', 'build', 'install', 'log', '__pycache__', '.pytest_cache',
-        '.ruff_cache', '.mypy_cache', 'demo_output'))
+        '.ruff_cache', '.mypy_cache', 'demo_output', '*.egg-info'))
     result = subprocess.run(
         [str(colcon), '--log-base', str(workspace / 'log'), 'build',
          '--base-paths', str(workspace / 'src'),

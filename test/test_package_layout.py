@@ -53,6 +53,43 @@ def test_installed_cli_runs(colcon_install: Path, installed_env: dict[str, str])
     assert 'range_resolution_m' in result.stdout
 
 
+def test_pip_install_puts_fmcw_radar_on_path_with_its_presets(tmp_path: Path) -> None:
+    """What `make` does to .venv: the console scripts in bin/, the presets in share/."""
+    import shutil
+    import subprocess
+
+    source = tmp_path / 'src'
+    shutil.copytree(REPO_ROOT, source, ignore=shutil.ignore_patterns(
+        '.venv', '.git', 'build', 'install', 'log', '__pycache__', '.*_cache', 'demo_output',
+        '*.egg-info'))
+    prefix = tmp_path / 'prefix'
+    result = subprocess.run(
+        [sys.executable, '-m', 'pip', 'install', '--quiet', '--disable-pip-version-check',
+         '--no-deps', '--no-build-isolation', '--prefix', str(prefix), str(source)],
+        capture_output=True, text=True, timeout=300, check=False)
+    assert result.returncode == 0, result.stdout + result.stderr
+    for name in EXECUTABLES:
+        assert os.access(prefix / 'bin' / name, os.X_OK), f'{name} not in bin/'
+    assert (prefix / 'share' / 'fmcw_radar' / 'rviz' / 'fmcw_radar.rviz').is_file()
+    site = next(prefix.glob('lib/python3*/site-packages'))
+    env = {key: value for key, value in os.environ.items()
+           if key not in ('PYTHONPATH', 'AMENT_PREFIX_PATH')}
+    shown = subprocess.run(
+        [str(prefix / 'bin' / 'fmcw-radar'), 'config', 'show', 'iwr6843_60ghz', '--json'],
+        env=dict(env, PYTHONPATH=str(site)), cwd='/', capture_output=True, text=True,
+        timeout=60, check=False)
+    assert shown.returncode == 0, shown.stderr
+    assert '"range_resolution_m"' in shown.stdout
+    # Found in the installed share/ folder, not in a source tree.
+    located = subprocess.run(
+        [sys.executable, '-c', 'from fmcw_radar.core.config.loader import resolve_config_path;'
+         "print(resolve_config_path('iwr6843_60ghz'))"],
+        env=dict(env, PYTHONPATH=str(site)), cwd='/', capture_output=True, text=True,
+        timeout=60, check=True)
+    assert Path(located.stdout.strip()) == prefix / 'share' / 'fmcw_radar' / 'config' / \
+        'iwr6843_60ghz.yaml'
+
+
 def _imported_top_modules() -> set[str]:
     modules: set[str] = set()
     for path in list((REPO_ROOT / 'fmcw_radar').rglob('*.py')) + list(
