@@ -31,9 +31,10 @@ from dataclasses import fields
 from typing import Any
 
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header, String
@@ -70,11 +71,27 @@ def declare_driver_settings(node: Node) -> tuple[DriverSettings, list[str]]:
     values = {spec.name: node.declare_parameter(spec.name, spec.default, spec.descriptor).value
               for spec in specs}
     for old, new in DEPRECATED_NAMES.items():
-        descriptor = ParameterDescriptor(name=old, read_only=True, dynamic_typing=True,
-                                         description=f'deprecated: use {new}')
+        # Writable only so that a name not given can be undeclared again: left declared unset,
+        # `ros2 param get` says "not set" and `ros2 param dump` writes null for it. One that
+        # was given stays, and the callback below refuses run-time changes.
+        descriptor = ParameterDescriptor(name=old, dynamic_typing=True,
+                                         description=f'deprecated: use {new} (start-up only)')
         values[old] = node.declare_parameter(old, None, descriptor).value
+        if values[old] is None:
+            node.undeclare_parameter(old)
+    node.add_on_set_parameters_callback(_refuse_deprecated_changes)
     migrated, warnings = migrate_deprecated(values)
     return build(DriverSettings, nest(migrated)), warnings
+
+
+def _refuse_deprecated_changes(parameters: list[Parameter]) -> SetParametersResult:
+    """The deprecated flat names are read at start-up only, like every driver parameter."""
+    for parameter in parameters:
+        if parameter.name in DEPRECATED_NAMES:
+            return SetParametersResult(
+                successful=False, reason=f'{parameter.name} is read-only (deprecated: use '
+                f'{DEPRECATED_NAMES[parameter.name]}, given at start-up)')
+    return SetParametersResult(successful=True)
 
 
 class DriverNode(Node):
