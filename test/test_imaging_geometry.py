@@ -172,3 +172,27 @@ def test_board_presets_get_the_angles_of_their_layout(iwr6843) -> None:
         support = angle_support(single.virtual_positions_m, single.wavelength_m)
         expected = 'azimuth, elevation' if name == 'iwr6843aop' else 'azimuth'
         assert support.angles == expected, name
+
+
+def test_infineon_recording_points_carry_both_angles_of_its_l(shared_data) -> None:
+    """The BGT60TR13C recording (1 TX, an L of 3 RX): a planar array, so points carry azimuth
+    and elevation on the 2D grid, inside its field of view; the person is imaged in >= 80 % of
+    the frames (the import + process path: test_imaging_clutter.py)."""
+    from fmcw_radar.core.io.importers.ifx import load_ifx_recording
+
+    config, frames = load_ifx_recording(shared_data / 'ifx_bgt60tr13c_breathing')
+    pipeline = ImagingPipeline(config, ImagingParams())
+    assert pipeline.angle_support.angles == 'azimuth, elevation'
+    assert pipeline.imager.grid.fine_shape == (54, 171)
+    params = pipeline.params
+    person = 0
+    elevations = []
+    for frame_data in frames:
+        points = pipeline.process(frame_data.samples).points
+        near = (points['range'] > 0.2) & (points['range'] < 0.5)
+        person += bool(np.any(near))
+        elevations.append(points['elevation'][near])
+        assert np.all(np.abs(points['azimuth']) <= params.azimuth_fov_rad / 2 + 1e-6)
+        assert np.all(np.abs(points['elevation']) <= params.elevation_fov_rad / 2 + 1e-6)
+    assert person >= 0.8 * len(frames), person
+    assert np.any(np.concatenate(elevations) != 0.0)  # elevation is measured, not fixed
