@@ -3,7 +3,6 @@ names), the source table, the paced sources' end reporting and the generic strea
 
 from __future__ import annotations
 
-import importlib.util
 import threading
 import time
 from pathlib import Path
@@ -99,14 +98,19 @@ def test_unknown_and_unavailable_sources_are_clear_errors() -> None:
         register_source('serial', 'fmcw_radar.core.device.serial_source:open_serial')
 
 
-@pytest.mark.skipif(importlib.util.find_spec('fmcw_radar.core.device.dca1000_source')
-                    is not None, reason='the dca1000 source is installed')
-def test_capture_dca1000_without_its_module_exits_with_a_message(
+def test_capture_of_a_source_missing_from_the_installation_exits_with_a_message(
         tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
-    status = cli_main(['capture', '--source', 'dca1000', '--cfg', str(tmp_path / 'x.cfg'),
-                       '--out', str(tmp_path / 'bag')])
+    original = SOURCES['dca1000']
+    register_source('dca1000', 'fmcw_radar.core.device.not_a_module:open_it')
+    try:
+        status = cli_main(['capture', '--source', 'dca1000', '--cfg', str(tmp_path / 'x.cfg'),
+                           '--out', str(tmp_path / 'bag')])
+    finally:
+        register_source('dca1000', original)
     assert status == 2
-    assert 'dca1000' in capsys.readouterr().err
+    error = capsys.readouterr().err
+    assert "source = 'dca1000'" in error and 'not implemented yet' in error
+    assert not (tmp_path / 'bag').exists()
 
 
 def collect(source_settings: dict, seconds: float) -> tuple[FrameSource, list]:
