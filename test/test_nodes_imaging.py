@@ -146,6 +146,11 @@ def test_chirp_mean_with_too_few_chirps_warns_once_in_the_log_and_diagnostics(gr
     assert float(values['chirp_mean_cutoff_mps']) > 1.0
     assert level_of(status) == WARN and 'chirp_mean' in status.message
     time.sleep(0.3)
+    # Another parameter update keeps the warning in diagnostics, not logged again.
+    result = node.set_parameters([Parameter('imaging.k_zoom', value=7)])[0]
+    assert result.successful, result.reason
+    assert level_of(node.diagnostics.status()) == WARN
+    time.sleep(0.3)
     warned = [log for log in logs.snapshot() if log.name.endswith(node.get_name())
               and 'clutter_removal chirp_mean' in log.msg]
     assert len(warned) == 1, [log.msg for log in warned]

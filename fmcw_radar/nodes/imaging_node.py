@@ -48,6 +48,7 @@ class ImagingNode(FrameConsumerNode[ImagingPipeline]):
         self.points_publisher = self.create_publisher(PointCloud2, 'points', self.qos.publisher)
         self.range_doppler_publisher = self.create_publisher(Image, 'range_doppler',
                                                              self.qos.publisher)
+        self._clutter_warning: str | None = None  # the last one logged
         self.start()
 
     def create_processor(self, config: RadarConfig) -> ImagingPipeline:
@@ -63,15 +64,18 @@ class ImagingNode(FrameConsumerNode[ImagingPipeline]):
         # What the array measures: a linear one gives azimuth-only points (elevation 0).
         self.diagnostics.set_value('angles', pipeline.angle_support.angles)
         self.diagnostics.set_value('array', pipeline.angle_support.kind)
-        # The clutter removal in use; its warnings logged once per new pipeline.
+        # The clutter removal in use; a warning is logged once (again only when it changes,
+        # not with every parameter update) and held in diagnostics while it applies.
         self.diagnostics.set_value('clutter_removal', pipeline.clutter_mode)
         self.diagnostics.set_value('chirp_mean_cutoff_mps', pipeline.chirp_mean_cutoff_mps)
-        if pipeline.warnings:
-            text = '; '.join(pipeline.warnings)
-            self.diagnostics.set_condition('clutter', WARN, text)
-            self.get_logger().warning(text)
-        else:
+        text = '; '.join(pipeline.warnings) or None
+        if text is None:
             self.diagnostics.clear_condition('clutter')
+        else:
+            self.diagnostics.set_condition('clutter', WARN, text)
+            if text != self._clutter_warning:
+                self.get_logger().warning(text)
+        self._clutter_warning = text
         return pipeline
 
     def process_frame(self, processor: ImagingPipeline, frame: RadarFrame, frame_id: str) -> int:
