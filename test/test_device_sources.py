@@ -298,3 +298,18 @@ def test_capture_frames_counts_complete_frames_only(tmp_path: Path,
         register_source('ifx', original)
     assert '5 frames written (2 zero-filled)' in capsys.readouterr().out
     assert len(list(read_frames(tmp_path / 'bag'))) == 5
+
+
+def test_a_decoder_bug_fails_the_source_instead_of_killing_its_thread_silently() -> None:
+    class BrokenDecoder(IndexDecoder):
+        def feed(self, chunk: list) -> list[DecodedFrame]:
+            raise KeyError('bug')
+
+    events: list = []
+    context = SourceContext(lambda frame: None, lambda level, message: events.append(level))
+    source = StreamingSource('scripted', 't', load_radar_config('iwr6843_60ghz'),
+                             lambda: ScriptedLink([[0]]), BrokenDecoder(), context)
+    source.start()
+    source._thread.join(2)
+    stats = source.stats()
+    assert stats.failed and "KeyError('bug')" in stats.finished and 'error' in events

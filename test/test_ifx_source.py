@@ -241,3 +241,14 @@ def test_the_older_ifxavian_sdk_is_driven_the_same_way(standin, monkeypatch) -> 
     assert np.array_equal(frames[0].samples, np.round(frames[0].samples))
     sent = standin.state.sequences[0]
     assert sent['chirp']['rx_mask'] == 7 and sent['chirp']['lp_cutoff_Hz'] == 500_000
+
+
+def test_an_sdk_with_another_api_fails_the_source_with_a_message(standin, monkeypatch) -> None:
+    def old_signature(self, first_element):   # e.g. an SDK whose call takes other arguments
+        raise TypeError('set_acquisition_sequence() takes 3 positional arguments')
+
+    monkeypatch.setattr(standin.DeviceFmcw, 'set_acquisition_sequence', old_signature)
+    source, frames, events = collect(ifx_settings(), 1, timeout_s=3.0)
+    stats = source.stats()
+    assert frames == [] and stats.failed and not source.running
+    assert 'TypeError' in stats.finished and 'SDK version' in stats.finished

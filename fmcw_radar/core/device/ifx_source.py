@@ -262,6 +262,11 @@ def _sdk_error(error: Exception) -> str:
     return f'{type(error).__name__}: {error}'
 
 
+def _api_mismatch(sdk: Sdk, error: Exception) -> str:
+    return (f'unexpected {_sdk_error(error)} from the {sdk.name} API: this SDK version may not '
+            'match the calls of fmcw_radar.core.device.ifx_source (docs/driver.md)')
+
+
 def _is_sdk_error(error: Exception) -> bool:
     """Errors the SDK raises (its classes are named Error*, or derive from GeneralError)."""
     names = {cls.__name__ for cls in type(error).__mro__}
@@ -291,9 +296,9 @@ class IfxLink:
         try:
             self._open(uuid)
         except Exception as error:
-            if not _is_sdk_error(error):
-                raise
             self.close()
+            if not _is_sdk_error(error):
+                raise SourceFailedError(_api_mismatch(sdk, error)) from error
             if type(error).__name__ in CONFIGURATION_ERRORS:
                 raise SourceFailedError(f'the device refused the sequence: {_sdk_error(error)}') \
                     from None
@@ -334,7 +339,7 @@ class IfxLink:
             frame = self.device.get_next_frame(timeout_ms=self.timeout_ms)
         except Exception as error:
             if not _is_sdk_error(error):
-                raise
+                raise SourceFailedError(_api_mismatch(self.sdk, error)) from error
             raise LinkError(_sdk_error(error)) from None
         arrival_ns = time.monotonic_ns()
         if isinstance(frame, list | tuple):

@@ -15,7 +15,8 @@ front end. It owns one reader thread that
 4. on a read error (``LinkError`` or ``OSError``) closes the link, counts the loss, resets the
    decoder and the clock (a re-opened device may have restarted) and goes back to 1;
 5. on :class:`SourceFailedError` (from ``open_link`` or ``read``: retrying cannot help, e.g. the
-   device refused the configuration) reports it as an error and ends, ``stats().failed``.
+   device refused the configuration), or any other exception (a bug in a link or decoder),
+   reports it as an error and ends with ``stats().failed``: never a silently dead thread.
 
 Adding a link (for example a UDP socket for the DCA1000EVM) means writing two small classes:
 
@@ -269,8 +270,13 @@ class StreamingSource:
         try:
             self._connect_and_read()
         except SourceFailedError as error:
-            self.finished, self.failed = str(error), True
-            self.event('error', f'{self.kind} source {self.hardware_id} failed: {error}')
+            self._fail(str(error))
+        except Exception as error:  # a link or decoder bug: reported, the node stays up
+            self._fail(f'unexpected error: {error!r}')
+
+    def _fail(self, message: str) -> None:
+        self.finished, self.failed = message, True
+        self.event('error', f'{self.kind} source {self.hardware_id} failed: {message}')
 
     def _connect_and_read(self) -> None:
         while not self._stop.is_set():
