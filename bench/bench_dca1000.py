@@ -7,8 +7,12 @@ divide them) on loopback, back to back at the offered rate. The receiver is the 
 ``Dca1000FrameSource`` (bring-up, byte-count reassembly, decoding to complex64, stamps), its
 callback only counting. Measured:
 
-- **rate**: offered rates from 30 frames/s (13 MB/s) to 200 MB/s; a rate counts as sustained
-  when every frame arrived complete. The sender is Python too: "sent" says what it achieved.
+- **rate**: offered rates from 30 frames/s (13 MB/s, idle time between frames: each frame's
+  last packet flushed) to 200 MB/s (frames back to back, packets spanning frames); a rate
+  counts as sustained when every frame arrived complete. The sender is Python too: "sent"
+  says what it achieved.
+- **stamps** (30 frames/s): stamp minus the emulated first-chirp time of the frame (both on
+  the monotonic clock), after the first 8 frames of the estimator's window.
 - **CPU**: process CPU seconds of the receiver (all its threads) per 100 MB received.
 - **latency**: from the arrival of a frame's last packet (``time.monotonic_ns`` right after
   ``recvfrom_into``) to the start of ``on_frame``, i.e. reassembly + decoding + stamping.
@@ -35,18 +39,20 @@ from fmcw_radar.core.protocol.mmwave_cfg import config_from_mmwave_cfg, read_mmw
 
 CFG = 'iwr6843isk_dca1000'
 CARD_IP = '127.0.0.77'
+#: The card's packet rate with the driver's CONFIG_PACKET_DATA (1470 bytes every 25 us).
+CARD_RATE = 1470 / 25e-6
 HOST_IP = '127.0.0.1'
 
 
-def _emulate(ports: tuple[int, int], rate: float, period_s: float, frames: int,
+def _emulate(ports: tuple[int, int], rate: float, period_s: float, frames: int, flush: bool,
              results: multiprocessing.Queue) -> None:
-    """Child process: an emulated card streaming ``frames`` frames, back to back."""
+    """Child process: an emulated card streaming ``frames`` frames."""
     cfg = read_mmwave_cfg(CFG)
     config = config_from_mmwave_cfg(cfg)[0]
     payload = bytes(range(256)) * (frame_bytes(config) // 256)
     emulator = Dca1000Emulator(config, lambda k: payload, card_ip=CARD_IP, host_ip=HOST_IP,
                                config_port=ports[0], data_port=ports[1], cli=False,
-                               flush=False, rate_bytes_per_s=rate, frame_period_s=period_s,
+                               flush=flush, rate_bytes_per_s=rate, frame_period_s=period_s,
                                max_frames=frames, max_runtime_s=60.0)
     emulator.start()
     while not emulator.wait(0.005):
@@ -54,7 +60,8 @@ def _emulate(ports: tuple[int, int], rate: float, period_s: float, frames: int,
             break
     emulator.close()
     stats = emulator.stats
-    results.put((stats.bytes_sent, stats.last_send_s - stats.first_send_s))
+    results.put((stats.bytes_sent, stats.last_send_s - stats.first_send_s,
+                 stats.record_start_s))
 
 
 def _ports(offset: int) -> tuple[int, int]:
@@ -63,19 +70,29 @@ def _ports(offset: int) -> tuple[int, int]:
 
 
 def _receive(rate: float, frames: int, *, stall_every: int = 0, stall_s: float = 0.05,
-             receive_buffer: int | None = None, attempt: int = 0) -> dict:
-    """One run: the emulated card in a child process, the source here."""
+             receive_buffer: int | None = None, attempt: int = 0, flush: bool = False) -> dict:
+    """One run: the emulated card in a child process, the source here.
+
+    ``flush``: each frame's last partial packet goes out at once (a radar pausing between
+    frames, as at 30 frames/s); without it packets span frames (back-to-back frames).
+    """
     cfg = read_mmwave_cfg(CFG)
     config = config_from_mmwave_cfg(cfg)[0]
     size = frame_bytes(config)
     period = size / rate
+    if flush:
+        # Idle time between frames: the card sends at its configured packet rate (1470 bytes
+        # every 25 us), the frame period is the .cfg's.
+        rate = CARD_RATE
     ports = _ports(attempt)
     latencies: list[float] = []
+    stamps: list[tuple[int, int]] = []
     count = [0]
     source: Dca1000FrameSource
 
     def on_frame(frame) -> None:
         latencies.append((time.monotonic_ns() - source.last_arrival_ns) * 1e-6)
+        stamps.append((frame.sequence, frame.stamp_ns))
         count[0] += 1
         if stall_every and count[0] % stall_every == 0:
             time.sleep(stall_s)
@@ -83,10 +100,11 @@ def _receive(rate: float, frames: int, *, stall_every: int = 0, stall_s: float =
     options = {} if receive_buffer is None else {'receive_buffer_bytes': receive_buffer}
     source = Dca1000FrameSource(cfg, on_frame, host_ip=HOST_IP, fpga_ip=CARD_IP,
                                 config_port=ports[0], data_port=ports[1], ring_frames=4,
-                                **options)
+                                clock_ns=time.monotonic_ns, **options)
     context = multiprocessing.get_context('fork')
     results = context.Queue()
-    child = context.Process(target=_emulate, args=(ports, rate, period, frames, results))
+    child = context.Process(target=_emulate, args=(ports, rate, period, frames, flush,
+                                                   results))
     child.start()
     time.sleep(0.3)
     usage0 = resource.getrusage(resource.RUSAGE_SELF)
@@ -99,11 +117,15 @@ def _receive(rate: float, frames: int, *, stall_every: int = 0, stall_s: float =
     time.sleep(0.05)
     usage1 = resource.getrusage(resource.RUSAGE_SELF)
     source.stop()
-    sent_bytes, elapsed = results.get(timeout=20) if child.is_alive() or not results.empty() \
-        else (0, 1.0)
+    sent_bytes, elapsed, record_start = results.get(timeout=20) \
+        if child.is_alive() or not results.empty() else (0, 1.0, 0.0)
     child.join(10)
     cpu = (usage1.ru_utime + usage1.ru_stime) - (usage0.ru_utime + usage0.ru_stime)
     received = source.counters.bytes_read
+    # Stamp error against the emulator's truth (same monotonic clock; meaningful where the
+    # emulated frame period is the .cfg's), after the clock window's first 8 frames.
+    errors = [abs(stamp - (record_start * 1e9 + k * config.frame_period_s * 1e9)) * 1e-6
+              for k, stamp in stamps[8:]]
     return {
         'offered_mb_s': rate / 1e6,
         'sent_mb_s': sent_bytes / max(elapsed, 1e-9) / 1e6,
@@ -117,6 +139,8 @@ def _receive(rate: float, frames: int, *, stall_every: int = 0, stall_s: float =
         'latency_p99_ms': sorted(latencies)[int(0.99 * (len(latencies) - 1))]
         if latencies else float('nan'),
         'granted': source.counters.receive_buffer_granted,
+        'stamp_error_median_ms': statistics.median(errors) if errors else float('nan'),
+        'stamp_error_max_ms': max(errors) if errors else float('nan'),
         'failed': source.finished if source.failed else '',
     }
 
@@ -128,13 +152,14 @@ def run(context: BenchContext) -> Section:
     real_rate = size / config.frame_period_s
     quick = context.quick
     rates = [real_rate, 60e6, 88e6, 120e6, 150e6] + ([] if quick else [200e6])
+    stamp_note = ''
     seconds = 0.5 if quick else 1.5
     rows = []
     figures: dict[str, float] = {}
     best = 0.0
     for attempt, rate in enumerate(rates):
         frames = max(30, round(seconds * rate / size))
-        result = _receive(rate, frames, attempt=attempt)
+        result = _receive(rate, frames, attempt=attempt, flush=rate == real_rate)
         ok = result['complete'] == frames and not result['failed']
         if ok:
             best = max(best, result['sent_mb_s'])
@@ -143,6 +168,10 @@ def run(context: BenchContext) -> Section:
                      round(result['cpu_s_per_100mb'], 3), round(result['latency_ms'], 3),
                      round(result['latency_p99_ms'], 3), 'yes' if ok else 'no'])
         if rate == real_rate:
+            stamp_note = (f'Stamp error at 30 frames/s (stamp minus the emulated first-chirp '
+                          f'time, frames 8 on): median {result["stamp_error_median_ms"]:.3f} '
+                          f'ms, max {result["stamp_error_max_ms"]:.3f} ms.')
+            figures['dca1000.stamp_error_median_ms'] = round(result['stamp_error_median_ms'], 3)
             figures['dca1000.latency_median_ms'] = round(result['latency_ms'], 3)
             figures['dca1000.cpu_s_per_100mb_30fps'] = round(result['cpu_s_per_100mb'], 3)
         if rate == 88e6:
@@ -154,7 +183,7 @@ def run(context: BenchContext) -> Section:
     stall_frames = 60 if quick else 120
     for name, buffer in (('OS default (not set)', 0), ('enlarged (8 MiB asked)', 8 << 20)):
         result = _receive(real_rate, stall_frames, stall_every=20, receive_buffer=buffer,
-                          attempt=len(rates) + len(stall_rows))
+                          attempt=len(rates) + len(stall_rows), flush=True)
         stall_rows.append([name, result['granted'], stall_frames // 20, result['complete'],
                            result['incomplete'], result['lost']])
         key = 'default' if buffer == 0 else 'enlarged'
@@ -170,7 +199,8 @@ def run(context: BenchContext) -> Section:
                        rows),
         '',
         f'Highest rate with zero loss: **{best:.1f} MB/s** (goal >= 88, the card\'s maximum; '
-        'aim 150). Latency = last packet of a frame received -> `on_frame` called.',
+        'aim 150). Latency = last packet of a frame received -> `on_frame` called. '
+        + stamp_note,
         '',
         '50 ms consumer stall every 20th frame at 30 frames/s (the callback runs on the '
         'receive thread, so the socket buffer must hold the stream meanwhile: 50 ms is 665 kB '

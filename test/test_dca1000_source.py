@@ -44,6 +44,20 @@ def test_frames_are_bit_identical_to_the_import_of_the_same_bytes(tmp_path: Path
     assert any('FPGA version 2.8' in message for message in loop.messages('info'))
 
 
+def test_stamps_are_the_first_chirp_times_within_the_smallest_delivery_delay(
+        tmp_path: Path) -> None:
+    loop = Loopback(tmp_path, max_frames=40, source_options={'clock_ns': time.monotonic_ns})
+    loop.run(loop.frames_closed(40))
+    assert len(loop.frames) == 40
+    truth_ns = loop.emulator.stats.record_start_s * 1e9 + \
+        np.array([f.sequence for f in loop.frames]) * loop.config.frame_period_s * 1e9
+    error_ms = (np.array([f.stamp_ns for f in loop.frames]) - truth_ns) * 1e-6
+    # Never early by more than the clock's rounding; late by the smallest delivery delay
+    # (loopback, a loaded machine: a few ms at worst) once the window has a few frames.
+    assert error_ms.min() > -0.05, error_ms
+    assert np.median(error_ms[8:]) < 5.0, error_ms
+
+
 def test_packet_faults_give_exact_counters_and_no_torn_frame(tmp_path: Path) -> None:
     faults = parse_dca1000_faults('drop=0.01,reorder=0.02,duplicate=0.02,seed=11')
     # Without flush, packets span frames (one packet ends frame k and starts k + 1).

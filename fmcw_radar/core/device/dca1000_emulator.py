@@ -6,13 +6,15 @@
 - **Card** (UDP at ``card_ip``, 127.0.0.x only): acks every documented command, reports FPGA
   version 2.8, ignores requests for ``busy_s`` after CONFIG_FPGA_GEN (as the real card does),
   resets its byte count at RECORD_START and streams only while recording.
-- **Stream**: frame ``k`` is sent when its last chirp has ended (``start + k * period +
-  acquisition``), cut into packets of ``packet_bytes`` payload bytes with the sequence number and
-  byte count of the real card. With ``flush`` (default) each frame's last, shorter packet goes
-  out at once, as the card's flush timer does when the radar pauses between frames. Without
-  it the remainder goes out with the next frame's data, so one packet ends frame ``k`` and
-  starts frame ``k + 1``, as with back-to-back frames (continuous chirping); the frames then
-  complete one period late, which the stamps do not model.
+- **Stream**: frame ``k`` is sent so that its last packet leaves when its last chirp has
+  ended (``start + k * period + acquisition``; later when ``rate_bytes_per_s`` cannot carry a
+  frame within the acquisition time), cut into packets of ``packet_bytes`` payload bytes
+  with the sequence number and byte count of the real card. With ``flush`` (default) each
+  frame's last, shorter packet goes out at once, as the card's flush timer does when the
+  radar pauses between frames. Without it the remainder goes out with the next frame's data,
+  so one packet ends frame ``k`` and starts frame ``k + 1``, as with back-to-back frames
+  (continuous chirping); the frames then complete one period late, which the stamps do not
+  model.
 - **Faults** (:class:`Dca1000Faults`): dropped, reordered and duplicated packets, stalls (the
   frames due meanwhile are lost, the byte count moves on), an unsolicited SYSTEM_ERROR, a CLI
   that refuses or never answers a command, a card that never answers or answers garbage.
@@ -144,6 +146,9 @@ class Dca1000EmulatorStats:
     #: ``time.monotonic()`` of the first and the last data packet sent.
     first_send_s: float = 0.0
     last_send_s: float = 0.0
+    #: ``time.monotonic()`` at which frame 0 of the current record started acquiring: frame
+    #: ``k`` starts at ``record_start_s + k * period`` (the truth for the stamps).
+    record_start_s: float = 0.0
 
 
 class _CliPty(PtyTransport):
@@ -429,12 +434,14 @@ class Dca1000Emulator:
         destination = (self.host_ip, self.data_port)
         sock = self._data_socket
         frame_size = stream_frame_bytes(self.config)
+        send_time = min(self.acquisition_s, frame_size / self.rate) if self.rate else 0.0
         count = 0                  # bytes before the pending data
         pending = b''
         sequence = 1
         held: tuple[int, bytes] | None = None    # a packet held back to reorder
         faults = self.faults
         start = time.monotonic()
+        stats.record_start_s = start
         index = 0
 
         def send(packet_count: int, payload: bytes) -> None:
@@ -465,7 +472,9 @@ class Dca1000Emulator:
             active, current = self._active()
             if not active or current != epoch:
                 break
-            due = start + index * self.period_s + self.acquisition_s
+            # The card forwards the LVDS data while the chirps come in: its last packet
+            # leaves as the last chirp ends (later only when its link is slower than that).
+            due = start + index * self.period_s + self.acquisition_s - send_time
             if self._stop.wait(max(0.0, due - time.monotonic())):
                 break
             frame = self.frame_bytes(index)

@@ -23,10 +23,11 @@ packet leaves the card after its last chirp, so it arrives at ``t0 + k * T + A +
 (``A`` = chirps x chirp loop time, ``d_k >= 0`` the transfer and scheduling latency). The
 :class:`~fmcw_radar.core.device.clock.DeviceClock` keeps the minimum over a sliding window of
 ``arrival - k * T - A``, which is ``t0`` plus the smallest latency in the window; the stamp is
-``k * T`` plus that. The error is that smallest latency (tens of microseconds on a direct link:
-the last packet's transfer) plus the drift of the radar's clock against the host's over the
-window (ppm x window length). Stamps are made strictly increasing; a frame with missing bytes
-does not update the estimate (its arrival says nothing about its last byte).
+``k * T`` plus that. The error is that smallest latency (the last packet's transfer and the
+host's scheduling; 0.85 ms measured on loopback against the emulator on a loaded machine) plus
+the drift of the radar's clock against the host's over the window (ppm x window length).
+Stamps are made strictly increasing; a frame with missing bytes does not update the estimate
+(its arrival says nothing about its last byte).
 """
 
 from __future__ import annotations
