@@ -96,7 +96,7 @@ def _through_socket(config, stream: bytes) -> tuple[float, int]:
     done = threading.Event()
     received = []
 
-    def on_frame(frame, header) -> None:
+    def on_frame(frame) -> None:
         received.append(frame.sequence)
         if len(received) == expected:
             done.set()
