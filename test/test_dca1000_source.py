@@ -328,3 +328,78 @@ def test_capture_writes_a_bag_identical_to_the_import(tmp_path: Path, capsys) ->
     by_content = {frame.samples.tobytes(): index for index, frame in enumerate(reference)}
     indices = [by_content[frame.samples.tobytes()] for frame in written]   # each one of them
     assert indices == sorted(indices) and not set(indices) & loop.emulator.stats.frames_with_drops
+
+
+def test_malformed_datagrams_and_absurd_byte_counts_from_the_card_are_counted(
+        tmp_path: Path) -> None:
+    from fmcw_radar.core.protocol.dca1000 import encode_data_packet
+    loop = Loopback(tmp_path, max_frames=30)
+    injected = []
+
+    def until() -> bool:
+        if loop.source.streaming and len(loop.frames) >= 5 and not injected:
+            emulator = loop.emulator
+            emulator.send_raw(b'\x01\x02\x03')                                  # too short
+            emulator.send_raw(encode_data_packet(7, 0, bytes(9000)))            # too long
+            emulator.send_raw(encode_data_packet(8, (1 << 47) + 5, bytes(1456)))   # absurd
+            emulator.send_raw(encode_data_packet(9, 1 << 40, bytes(1456)))      # out of window
+            injected.append(1)
+        return len(loop.frames) >= 30
+
+    loop.run(until)
+    counters = loop.source.counters
+    assert counters.malformed_packets == 2 and counters.absurd_byte_counts == 1
+    assert loop.source.assembler.stats.out_of_window_packets == 1
+    assert loop.source.stats().corrupt == 4
+    assert [frame.sequence for frame in loop.frames] == list(range(30))
+    reference = imported(loop)
+    for frame in loop.frames:
+        np.testing.assert_array_equal(frame.samples, reference[frame.sequence].samples)
+
+
+def test_the_aop_board_gives_the_same_frames_live_and_imported(tmp_path: Path) -> None:
+    loop = Loopback(tmp_path, max_frames=10, source_options={'board': 'iwr6843aop'})
+    loop.run(loop.frames_closed(10))
+    assert len(loop.frames) == 10
+    aop = load_dca1000_capture(loop.record, loop.cfg_path, board='iwr6843aop')
+    guessed = load_dca1000_capture(loop.record, loop.cfg_path)
+    plain = guessed.frames
+    assert loop.source.config == aop.config != guessed.config
+    assert any('iwr6843aop' in note for note in aop.notes)
+    for frame in loop.frames:
+        np.testing.assert_array_equal(frame.samples, aop.frames[frame.sequence].samples)
+    # RX2 and RX4 (channels 1, 3 of every TX slot) are negated on the AOP.
+    raw = plain[loop.frames[0].sequence].samples
+    np.testing.assert_array_equal(loop.frames[0].samples[:, 1::2], -raw[:, 1::2])
+    np.testing.assert_array_equal(loop.frames[0].samples[:, 0::2], raw[:, 0::2])
+
+
+def test_ctrl_c_in_capture_stops_the_radar_then_the_card(tmp_path: Path) -> None:
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    from conftest import REPO_ROOT
+    loop = Loopback(tmp_path, max_frames=None)
+    loop.emulator.start()
+    try:
+        capture = subprocess.Popen(
+            [sys.executable, '-m', 'fmcw_radar', 'capture', '--source', 'dca1000', '--cfg',
+             str(loop.cfg_path), '--cli-port', loop.emulator.cli_path, '--host-ip',
+             '127.0.0.1', '--fpga-ip', loop.card_ip, '--config-port', str(loop.config_port),
+             '--data-port', str(loop.data_port), '--out', str(tmp_path / 'bag')],
+            cwd=REPO_ROOT, env=dict(os.environ, PYTHONPATH=str(REPO_ROOT)),
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and loop.emulator.stats.frames_sent < 20:
+            time.sleep(0.05)
+        capture.send_signal(signal.SIGINT)
+        out, err = capture.communicate(timeout=20)
+    finally:
+        loop.emulator.close()
+    assert capture.returncode == 0, err
+    assert 'frames written; good' in out
+    stats = loop.emulator.stats
+    assert stats.cli_lines[-1] == 'sensorStop' and stats.commands[-1] == 'RECORD_STOP'
+    assert not loop.emulator.streaming

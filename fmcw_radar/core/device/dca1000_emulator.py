@@ -407,6 +407,10 @@ class Dca1000Emulator:
             except OSError:
                 return
 
+    def send_raw(self, datagram: bytes) -> None:
+        """Send any datagram from the card's data port to the driver's (tests of bad input)."""
+        self._data_socket.sendto(datagram, (self.host_ip, self.data_port))
+
     def send_system_error(self, status: int) -> None:
         """Send a SYSTEM_ERROR packet to the driver's command port now."""
         self._config_socket.sendto(encode_ack(Command.SYSTEM_ERROR, status),
