@@ -21,6 +21,8 @@ from fmcw_radar.core.simulation.scenario import Coupling
 pytestmark = pytest.mark.filterwarnings('error')
 
 MODES = ('none', 'chirp_mean', 'background')
+#: Adversarial frames whose chirps are all the same.
+STATIC_FRAMES = ('zeros', 'constant', 'float32 max', 'subnormal')
 
 
 def guarded_bins(pipeline: ImagingPipeline) -> np.ndarray:
@@ -116,11 +118,15 @@ def test_no_warning_escapes_on_adversarial_frames(preset, chirps) -> None:
                                      range_doppler_map=True) for mode in MODES):
             pipeline = ImagingPipeline(config, params)
             for name, samples in frames.items():
-                for _ in range(2):  # the second pass has a background
+                for repeat in range(2):  # the second pass has a background
                     result = pipeline.process(samples)
                     for field in result.points.dtype.names:
                         assert np.all(np.isfinite(result.points[field])), (name, field)
                     assert np.all(np.isfinite(result.range_doppler)), name
+                    # Identical chirps hold nothing but DC and its float32 rounding: no
+                    # point (background: from its second frame on).
+                    if name in STATIC_FRAMES and (repeat or params.clutter_removal != 'background'):
+                        assert len(result.points) == 0, (name, params.clutter_removal)
         for estimator in ('capon', 'music', 'iaa', 'bartlett', 'samv1'):
             pipeline = ImagingPipeline(config, ImagingParams(estimator=estimator,
                                                              clutter_removal='none'))

@@ -52,7 +52,8 @@ from fmcw_radar.core.imaging.range_processing import (
     parabolic_offset,
     range_fft,
     range_window,
-    remove_static_clutter,
+    rounding_residue,
+    split_static_clutter,
 )
 
 #: Most values (range bins x channels x Doppler bins) of the range-Doppler map's FFT: a bound
@@ -294,8 +295,9 @@ class ImagingPipeline:
         window = self.window * np.float32(scale) if 2.0**-60 <= scale <= 2.0**60 else \
             self.window.astype(np.float64) * scale
         spectrum = range_fft(samples, window, self.fft_size, self.config.complex_samples)
+        static = None
         if self.clutter_mode == 'chirp_mean':
-            spectrum = remove_static_clutter(spectrum)
+            spectrum, static = split_static_clutter(spectrum)
         elif self.background is not None:
             spectrum = self.background.remove(spectrum, scale)
         profile = integrate_noncoherent(spectrum, self.params.range_detector)
@@ -306,6 +308,8 @@ class ImagingPipeline:
             right = np.concatenate([profile[1:], [-np.inf]])
             detected &= (profile > left) & (profile >= right)
         bins = np.flatnonzero(detected)
+        if static is not None and len(bins):
+            bins = bins[~rounding_residue(spectrum, static, bins)]
         if len(bins) > self.params.max_range_bins:
             strongest = np.argsort(profile[bins] - threshold[bins])[::-1]
             bins = np.sort(bins[strongest[: self.params.max_range_bins]])

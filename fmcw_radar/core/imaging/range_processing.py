@@ -51,9 +51,35 @@ def range_fft(samples: np.ndarray, window: np.ndarray, fft_size: int,
     return spectrum if complex_samples else spectrum[..., : fft_size // 2]
 
 
+#: Residual power, relative to the power chirp-mean removal took out of a bin, below which
+#: the residual is float32 rounding of the mean (about M eps^2 = 3e-13 for 96 chirps), not
+#: signal.
+ROUNDING_RESIDUE = 1e-10
+
+
 def remove_static_clutter(spectrum: np.ndarray) -> np.ndarray:
     """Subtract the mean over chirps (axis 0) from every bin and channel (paper eq 8)."""
-    return spectrum - spectrum.mean(axis=0, keepdims=True)
+    return split_static_clutter(spectrum)[0]
+
+
+def split_static_clutter(spectrum: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(spectrum less its mean over chirps, that mean): shapes (M, L, K) and (1, L, K)."""
+    mean = spectrum.mean(axis=0, keepdims=True)
+    return spectrum - mean, mean
+
+
+def rounding_residue(residual: np.ndarray, mean: np.ndarray, bins: np.ndarray) -> np.ndarray:
+    """Which of ``bins`` hold only the rounding residue of chirp-mean removal, shape (B,).
+
+    Chirps that are (nearly) identical, such as a constant frame or a channel stuck at an ADC
+    rail, leave ``x - mean(x)`` of float32 rounding, ~1e-7 of the removed level, which the
+    range CFAR would report as targets. Such a bin's residual power is below
+    ``ROUNDING_RESIDUE`` of the power removed. Only the detected bins are examined.
+    """
+    kept = np.einsum('mlb,mlb->b', residual[:, :, bins].real, residual[:, :, bins].real) + \
+        np.einsum('mlb,mlb->b', residual[:, :, bins].imag, residual[:, :, bins].imag)
+    removed = len(residual) * np.sum(np.abs(mean[0][:, bins]) ** 2, axis=0, dtype=np.float64)
+    return kept < ROUNDING_RESIDUE * removed
 
 
 def integrate_noncoherent(spectrum: np.ndarray, detector: str) -> np.ndarray:
