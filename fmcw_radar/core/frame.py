@@ -9,8 +9,9 @@ of ROS imports; the header (stamp, frame_id) is the caller's.
 
 from __future__ import annotations
 
+import array
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Protocol, TypedDict
 
 import numpy as np
 
@@ -69,7 +70,7 @@ class RadarFrame:
         check_samples(self.samples, config)
 
 
-def check_samples(samples: Any, config: RadarConfig) -> np.ndarray:
+def check_samples(samples: object, config: RadarConfig) -> np.ndarray:
     """The one frame validator: shape, sample kind and finite values against ``config``.
 
     Every consumer of frames (the decoders here, the imaging pipeline, the tracker, the
@@ -119,15 +120,39 @@ def check_samples(samples: Any, config: RadarConfig) -> np.ndarray:
 
 
 class ImageLike(Protocol):
+    """What the decoder reads of a ``sensor_msgs/Image`` (rosbags or rclpy)."""
+
+    @property
+    def height(self) -> int: ...
+
+    @property
+    def width(self) -> int: ...
+
+    @property
+    def encoding(self) -> str: ...
+
+    @property
+    def is_bigendian(self) -> int: ...
+
+    @property
+    def step(self) -> int: ...
+
+    @property
+    def data(self) -> object: ...
+
+
+class ImageFields(TypedDict):
+    """The ``sensor_msgs/Image`` fields of a frame, but the header."""
+
     height: int
     width: int
     encoding: str
     is_bigendian: int
     step: int
-    data: Any
+    data: np.ndarray
 
 
-def frame_to_image_fields(samples: np.ndarray, encoding: str | None = None) -> dict[str, Any]:
+def frame_to_image_fields(samples: np.ndarray, encoding: str | None = None) -> ImageFields:
     """The ``sensor_msgs/Image`` fields (all but the header) for one frame.
 
     Parameters
@@ -176,7 +201,7 @@ def frame_to_image_fields(samples: np.ndarray, encoding: str | None = None) -> d
             'is_bigendian': 0, 'step': width * channels * dtype.itemsize, 'data': data}
 
 
-def _message_bytes(data: Any) -> np.ndarray:
+def _message_bytes(data: object) -> np.ndarray:
     """The bytes of a message's ``data`` field as a flat uint8 array (no copy when possible).
 
     rosbags gives a uint8 ndarray, rclpy an ``array.array('B')``; bytes, bytearray and
@@ -184,13 +209,12 @@ def _message_bytes(data: Any) -> np.ndarray:
     """
     if isinstance(data, np.ndarray):
         return np.ascontiguousarray(data).reshape(-1).view(np.uint8)
-    try:
+    if isinstance(data, bytes | bytearray | memoryview | array.array):
         return np.frombuffer(memoryview(data).cast('B'), dtype=np.uint8)
-    except TypeError:
-        try:
-            return np.asarray(data, dtype=np.uint8).reshape(-1)
-        except (TypeError, ValueError, OverflowError) as error:
-            raise FrameError(f'image data is not a byte sequence: {error}') from None
+    try:
+        return np.asarray(data, dtype=np.uint8).reshape(-1)
+    except (TypeError, ValueError, OverflowError) as error:
+        raise FrameError(f'image data is not a byte sequence: {error}') from None
 
 
 def image_to_samples(image: ImageLike, config: RadarConfig) -> np.ndarray:

@@ -16,8 +16,9 @@ big-endian data; it validates every offset and length against the byte count bef
 
 from __future__ import annotations
 
+import array
 from collections.abc import Iterable, Sequence
-from typing import Any, Literal
+from typing import Literal, Protocol, TypedDict
 
 import numpy as np
 
@@ -41,6 +42,35 @@ MAX_FIELD_COUNT = 1 << 10
 MAX_FIELDS = 256
 
 FieldTuple = tuple[str, int, int, int]
+
+
+class PointFieldLike(Protocol):
+    """A ``sensor_msgs/PointField`` (rosbags or rclpy)."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def offset(self) -> int: ...
+
+    @property
+    def datatype(self) -> int: ...
+
+    @property
+    def count(self) -> int: ...
+
+
+class CloudFields(TypedDict):
+    """The ``sensor_msgs/PointCloud2`` fields of a point array, but the header."""
+
+    height: int
+    width: int
+    fields: list[FieldTuple]
+    is_bigendian: bool
+    point_step: int
+    row_step: int
+    data: np.ndarray
+    is_dense: bool
 
 
 class PointCloudError(ValueError):
@@ -75,7 +105,7 @@ def cloud_fields_of(dtype: np.dtype) -> list[FieldTuple]:
     return fields
 
 
-def points_to_cloud_fields(points: np.ndarray) -> dict[str, Any]:
+def points_to_cloud_fields(points: np.ndarray) -> CloudFields:
     """PointCloud2 fields (all but the header) for a structured array of points.
 
     Parameters
@@ -111,7 +141,7 @@ def points_to_cloud_fields(points: np.ndarray) -> dict[str, Any]:
             'data': packed.view(np.uint8).reshape(-1), 'is_dense': dense}
 
 
-def _field_tuple(field: Any) -> FieldTuple:
+def _field_tuple(field: FieldTuple | PointFieldLike) -> FieldTuple:
     if isinstance(field, tuple | list):
         name, offset, datatype, count = field
     else:
@@ -119,8 +149,8 @@ def _field_tuple(field: Any) -> FieldTuple:
     return str(name), int(offset), int(datatype), int(count)
 
 
-def layout_dtype(fields: Iterable[Any], point_step: int, is_bigendian: bool = False,
-                 names: Sequence[str] | None = None) -> np.dtype:
+def layout_dtype(fields: Iterable[FieldTuple | PointFieldLike], point_step: int,
+                 is_bigendian: bool = False, names: Sequence[str] | None = None) -> np.dtype:
     """The structured dtype that views one point of a cloud (padding included).
 
     Raises
@@ -166,9 +196,11 @@ def layout_dtype(fields: Iterable[Any], point_step: int, is_bigendian: bool = Fa
                      'itemsize': point_step})
 
 
-def cloud_fields_to_points(*, height: int, width: int, fields: Iterable[Any],
-                           is_bigendian: bool, point_step: int, row_step: int, data: Any,
-                           names: Sequence[str] | None = None, **_ignored: Any) -> np.ndarray:
+def cloud_fields_to_points(*, height: int, width: int,
+                           fields: Iterable[FieldTuple | PointFieldLike], is_bigendian: bool,
+                           point_step: int, row_step: int, data: object,
+                           names: Sequence[str] | None = None, **_ignored: object
+                           ) -> np.ndarray:
     """Decode PointCloud2 fields into a packed, native-endian structured array.
 
     Parameters
@@ -198,8 +230,12 @@ def cloud_fields_to_points(*, height: int, width: int, fields: Iterable[Any],
     if row_step < width * point_step:
         raise PointCloudError(f'row_step {row_step} < width * point_step = '
                               f'{width * point_step}')
-    raw = data if isinstance(data, np.ndarray) else np.frombuffer(memoryview(data).cast('B'),
-                                                                  dtype=np.uint8)
+    if isinstance(data, np.ndarray):
+        raw = data
+    elif isinstance(data, bytes | bytearray | memoryview | array.array):
+        raw = np.frombuffer(memoryview(data).cast('B'), dtype=np.uint8)
+    else:
+        raise PointCloudError(f'data of type {type(data).__name__} is not a byte buffer')
     raw = raw.reshape(-1)
     if raw.dtype != np.uint8:
         raw = raw.view(np.uint8)

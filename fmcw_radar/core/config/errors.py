@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 
 class ConfigError(ValueError):
     """Invalid configuration: names the source, the key, the offending value and what is allowed.
@@ -12,7 +10,7 @@ class ConfigError(ValueError):
     ----------
     key : str
         Dotted path of the offending key, e.g. ``radar.profile.sample_rate_hz``.
-    value : Any
+    value : object
         The value found (``None`` when the key is missing).
     allowed : str
         What would have been accepted, in words.
@@ -20,7 +18,7 @@ class ConfigError(ValueError):
         File name or other origin of the configuration.
     """
 
-    def __init__(self, key: str, value: Any, allowed: str, source: str = '<memory>') -> None:
+    def __init__(self, key: str, value: object, allowed: str, source: str = '<memory>') -> None:
         self.key = key
         self.value = value
         self.allowed = allowed

@@ -17,7 +17,6 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
 
 import yaml
 
@@ -71,41 +70,44 @@ def resolve_config_path(name_or_path: str | os.PathLike[str]) -> Path:
                       source=str(name_or_path))
 
 
-def _expand_dotted(mapping: Mapping[str, Any]) -> dict[str, Any]:
-    result: dict[str, Any] = {}
+def _expand_dotted(mapping: Mapping[str, object]) -> dict[str, object]:
+    result: dict[str, object] = {}
     for key, value in mapping.items():
         if isinstance(value, Mapping):
             value = _expand_dotted(value)
         parts = str(key).split('.')
         target = result
         for part in parts[:-1]:
-            target = target.setdefault(part, {})
-            if not isinstance(target, dict):
+            section = target.setdefault(part, {})
+            if not isinstance(section, dict):
                 raise ConfigError(key, value, 'a key that is both a value and a section')
-        if isinstance(value, dict) and isinstance(target.get(parts[-1]), dict):
-            target[parts[-1]].update(value)
+            target = section
+        known = target.get(parts[-1])
+        if isinstance(value, dict) and isinstance(known, dict):
+            known.update(value)
         else:
             target[parts[-1]] = value
     return result
 
 
-def unwrap_ros_parameters(document: Mapping[str, Any]) -> dict[str, Any]:
+def unwrap_ros_parameters(document: Mapping[str, object]) -> dict[str, object]:
     """Return the plain document inside a ROS 2 parameters file (or the document itself)."""
     blocks = [value['ros__parameters'] for value in document.values()
               if isinstance(value, Mapping) and 'ros__parameters' in value]
     if not blocks:
         return _expand_dotted(document)
-    merged: dict[str, Any] = {}
+    merged: dict[str, object] = {}
     for block in blocks:
         for key, value in _expand_dotted(block or {}).items():
-            if isinstance(value, dict) and isinstance(merged.get(key), dict):
-                merged[key].update(value)
+            known = merged.get(key)
+            if isinstance(value, dict) and isinstance(known, dict):
+                known.update(value)
             else:
                 merged[key] = value
     return merged
 
 
-def parse_document(text: str, source: str = '<memory>') -> dict[str, Any]:
+def parse_document(text: str, source: str = '<memory>') -> dict[str, object]:
     """Parse YAML text into a configuration document (ROS parameter wrapping removed)."""
     if len(text) > MAX_CONFIG_BYTES:
         raise ConfigError('<file>', f'{len(text)} bytes', f'at most {MAX_CONFIG_BYTES} bytes',
@@ -128,7 +130,7 @@ def parse_document(text: str, source: str = '<memory>') -> dict[str, Any]:
         raise error.with_source(source) from None
 
 
-def load_document(name_or_path: str | os.PathLike[str]) -> tuple[dict[str, Any], Path]:
+def load_document(name_or_path: str | os.PathLike[str]) -> tuple[dict[str, object], Path]:
     """Read a configuration file (or preset) and return its document and resolved path."""
     path = resolve_config_path(name_or_path)
     with path.open('rb') as stream:
@@ -140,7 +142,7 @@ def load_document(name_or_path: str | os.PathLike[str]) -> tuple[dict[str, Any],
     return parse_document(text, str(path)), path
 
 
-def build_section(cls: type[T], document: Mapping[str, Any], section: str,
+def build_section(cls: type[T], document: Mapping[str, object], section: str,
                   source: str = '<memory>', *, required: bool = False) -> T:
     """Build dataclass ``cls`` from ``document[section]``, naming ``source`` in errors."""
     if required and section not in document:
@@ -151,7 +153,7 @@ def build_section(cls: type[T], document: Mapping[str, Any], section: str,
         raise error.with_source(source) from None
 
 
-def radar_config_from_document(document: Mapping[str, Any],
+def radar_config_from_document(document: Mapping[str, object],
                                source: str = '<memory>') -> RadarConfig:
     """Build the radar configuration from a document's ``radar`` section."""
     return build_section(RadarConfig, document, 'radar', source, required=True)

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 
@@ -270,7 +270,7 @@ class RadarConfig:
         """Sample times within a chirp, shape (samples_per_chirp,), s."""
         return np.arange(self.samples_per_chirp) / self.sample_rate_hz
 
-    def derived(self) -> dict[str, Any]:
+    def derived(self) -> dict[str, object]:
         """The resolved configuration as plain values (the ``config show --json`` keys)."""
         return {
             'name': self.name,

@@ -39,7 +39,7 @@ from fmcw_radar.core.config.errors import ConfigError
 
 
 class DataclassInstance(Protocol):
-    """Any dataclass (what ``dataclasses.fields`` accepts), for the type checker."""
+    """object dataclass (what ``dataclasses.fields`` accepts), for the type checker."""
 
     __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
 
@@ -50,7 +50,7 @@ T = TypeVar('T', bound=DataclassInstance)
 _NONE_TYPE = type(None)
 
 
-def describe(annotation: Any) -> str:
+def describe(annotation: object) -> str:
     """Return a short human description of a type annotation ("a number", "one of ...")."""
     origin = get_origin(annotation)
     if annotation is bool:
@@ -77,7 +77,7 @@ def describe(annotation: Any) -> str:
     return getattr(annotation, '__name__', str(annotation))
 
 
-def _convert(annotation: Any, value: Any, key: str) -> Any:
+def _convert(annotation: object, value: object, key: str) -> object:
     """Convert ``value`` to ``annotation`` or raise ConfigError."""
     origin = get_origin(annotation)
     if origin in (Union, types.UnionType):
@@ -142,7 +142,7 @@ def _convert(annotation: Any, value: Any, key: str) -> Any:
     raise TypeError(f'unsupported annotation {annotation!r} for {key}')
 
 
-def _check_bounds(field: dataclasses.Field, value: Any, key: str) -> None:
+def _check_bounds(field: dataclasses.Field, value: object, key: str) -> None:
     if not isinstance(value, int | float) or isinstance(value, bool):
         return
     meta = field.metadata
@@ -156,7 +156,7 @@ def _check_bounds(field: dataclasses.Field, value: Any, key: str) -> None:
         raise ConfigError(key, value, f'must be < {meta["lt"]}')
 
 
-def build(cls: type[T], mapping: Any, *, prefix: str = '') -> T:
+def build(cls: type[T], mapping: object, *, prefix: str = '') -> T:
     """Build dataclass ``cls`` from ``mapping``, strictly.
 
     Parameters
@@ -190,7 +190,7 @@ def build(cls: type[T], mapping: Any, *, prefix: str = '') -> T:
             key = f'{prefix}.{name}' if prefix else str(name)
             raise ConfigError(key, mapping[name],
                               'unknown key; allowed keys: ' + ', '.join(sorted(fields)))
-    values: dict[str, Any] = {}
+    values: dict[str, object] = {}
     for name, field in fields.items():
         key = f'{prefix}.{name}' if prefix else name
         if name in mapping:
@@ -206,10 +206,10 @@ def build(cls: type[T], mapping: Any, *, prefix: str = '') -> T:
     return instance
 
 
-def to_dict(instance: Any) -> dict[str, Any]:
+def to_dict(instance: DataclassInstance) -> dict[str, object]:
     """Return a dataclass as plain dicts and lists (tuples become lists), for YAML or JSON."""
 
-    def plain(value: Any) -> Any:
+    def plain(value: object) -> object:
         if dataclasses.is_dataclass(value) and not isinstance(value, type):
             return {field.name: plain(getattr(value, field.name))
                     for field in dataclasses.fields(value) if field.init}
@@ -217,16 +217,17 @@ def to_dict(instance: Any) -> dict[str, Any]:
             return [plain(item) for item in value]
         return value
 
-    return plain(instance)
+    return {field.name: plain(getattr(instance, field.name))
+            for field in dataclasses.fields(instance) if field.init}
 
 
-def field_docs(cls: type) -> list[tuple[str, str, Any, str]]:
+def field_docs(cls: type) -> list[tuple[str, str, object, str]]:
     """Return ``(name, type description, default, doc)`` for each field of ``cls``."""
     hints = get_type_hints(cls)
     rows = []
     for field in dataclasses.fields(cls):
         if field.default is not MISSING:
-            default: Any = field.default
+            default: object = field.default
         elif field.default_factory is not MISSING:
             default = field.default_factory()
         else:
@@ -236,7 +237,7 @@ def field_docs(cls: type) -> list[tuple[str, str, Any, str]]:
     return rows
 
 
-def spec(doc: str, **bounds: float | str) -> dict[str, Any]:
+def spec(doc: str, **bounds: float | str) -> dict[str, object]:
     """Metadata for a field: its description and bounds (``min``, ``max``, ``gt``, ``lt``)."""
     return {'doc': doc, **bounds}
 

@@ -39,15 +39,14 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
-
-import serial
+from typing import TYPE_CHECKING
 
 from fmcw_radar.core.config import RadarConfig
 from fmcw_radar.core.device.clock import DeviceClock
 from fmcw_radar.core.device.dca1000_assembler import AssembledFrame, FrameAssembler
 from fmcw_radar.core.device.dca1000_card import CardError, Dca1000Card, bind_error
 from fmcw_radar.core.device.mmwave_cli import CliError, MmwaveCli
+from fmcw_radar.core.device.serial_port import OpenPort, open_serial_port
 from fmcw_radar.core.device.source import SourceContext, SourceStats
 from fmcw_radar.core.frame import RadarFrame
 from fmcw_radar.core.protocol.dca1000 import (
@@ -179,7 +178,7 @@ class Dca1000FrameSource:
                  card_timeout_s: float = 0.5, card_attempts: int = 3,
                  on_event: EventCallback | None = None,
                  clock_ns: Callable[[], int] = time.time_ns,
-                 open_port: Callable[..., Any] = serial.serial_for_url) -> None:
+                 open_port: OpenPort = open_serial_port) -> None:
         self.cfg = cfg if isinstance(cfg, MmwaveCfg) else read_mmwave_cfg(str(cfg))
         config, _, self.notes = config_from_mmwave_cfg(self.cfg, board=board)
         self.board = board

@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import Any
 
 import serial
 
+from fmcw_radar.core.device.serial_port import OpenPort, SerialPort, open_serial_port
 from fmcw_radar.core.protocol.mmwave_cfg import MmwaveCfg
 
 PROMPT = b'mmwDemo:/>'
@@ -50,12 +50,12 @@ class MmwaveCli:
     on_event : callable, optional
         ``on_event(level, message)`` for warnings (``Ignored:`` lines) and progress.
     open_port : callable
-        ``open_port(url, baudrate=..., timeout=...)`` (default ``serial.serial_for_url``).
+        ``open_port(url, baudrate=..., timeout=...)`` (default ``open_serial_port``).
     """
 
     def __init__(self, port: str, baud: int = 115_200, *, timeout_s: float = 2.0,
                  start_timeout_s: float = 5.0, on_event: EventCallback | None = None,
-                 open_port: Callable[..., Any] = serial.serial_for_url) -> None:
+                 open_port: OpenPort = open_serial_port) -> None:
         self.port_name = port
         self.baud = baud
         self.timeout_s = timeout_s
@@ -63,7 +63,7 @@ class MmwaveCli:
         self.on_event = on_event or (lambda level, message: None)
         self.open_port = open_port
         self.warnings: list[str] = []
-        self._port: Any = None
+        self._port: SerialPort | None = None
 
     def open(self) -> None:
         """Open the port.
@@ -98,12 +98,12 @@ class MmwaveCli:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def _read_reply(self, timeout_s: float) -> bytes | None:
+    def _read_reply(self, port: SerialPort, timeout_s: float) -> bytes | None:
         """Bytes up to and including the prompt, or None at the timeout."""
         deadline = time.monotonic() + timeout_s
         reply = bytearray()
         while time.monotonic() < deadline:
-            chunk = self._port.read(max(1, min(4096, self._port.in_waiting or 1)))
+            chunk = port.read(max(1, min(4096, port.in_waiting or 1)))
             if chunk:
                 reply += chunk
                 if PROMPT in reply:
@@ -128,7 +128,7 @@ class MmwaveCli:
         try:
             self._port.reset_input_buffer()
             self._port.write(text.encode('ascii', 'replace') + b'\n')
-            reply = self._read_reply(timeout_s)
+            reply = self._read_reply(self._port, timeout_s)
         except (serial.SerialException, OSError) as error:
             raise CliError(f'radar CLI {self.port_name}: {where}{text!r}: {error}') from None
         if reply is None:

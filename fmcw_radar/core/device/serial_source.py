@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import serial
 
 from fmcw_radar.core.config import load_radar_config
 from fmcw_radar.core.config.radar import RadarConfig
+from fmcw_radar.core.device.serial_port import OpenPort, SerialPort, open_serial_port
 from fmcw_radar.core.device.source import EventCallback, FrameCallback, SourceContext, log_event
 from fmcw_radar.core.device.streaming import (
     Backoff,
@@ -43,7 +44,7 @@ DEFAULT_BACKOFF = Backoff()
 class SerialLink:
     """A pyserial port as a :class:`~fmcw_radar.core.device.streaming.Link`."""
 
-    def __init__(self, port: Any) -> None:
+    def __init__(self, port: SerialPort) -> None:
         self.port = port
 
     def read(self, max_bytes: int) -> bytes:
@@ -116,7 +117,7 @@ class SerialFrameSource(StreamingSource):
     clock_ns : callable
         Host clock (ns); the node passes its ROS clock.
     open_port : callable
-        ``open_port(url, baudrate=..., timeout=...)`` (default ``serial.serial_for_url``).
+        ``open_port(url, baudrate=..., timeout=...)`` (default ``open_serial_port``).
     """
 
     def __init__(self, url: str, config: RadarConfig, on_frame: FrameCallback, *,
@@ -124,7 +125,7 @@ class SerialFrameSource(StreamingSource):
                  backoff: Backoff = DEFAULT_BACKOFF, clock_window: int = 64, clock_warmup: int = 4,
                  on_event: EventCallback | None = None,
                  clock_ns: Callable[[], int] = time.time_ns,
-                 open_port: Callable[..., Any] = serial.serial_for_url) -> None:
+                 open_port: OpenPort = open_serial_port) -> None:
         self.url = url
         self.baud = baud
         self.read_timeout_s = read_timeout_s

@@ -234,7 +234,7 @@ DEPRECATED_NAMES: dict[str, str] = {
 }
 
 
-def section_default(dotted: str) -> Any:
+def section_default(dotted: str) -> object:
     """Default value of a dotted :class:`DriverSettings` name (``serial.port``)."""
     cls: Any = DriverSettings
     value: Any = None
@@ -248,7 +248,7 @@ def section_default(dotted: str) -> Any:
     return value
 
 
-def migrate_deprecated(values: Mapping[str, Any]) -> tuple[dict[str, Any], list[str]]:
+def migrate_deprecated(values: Mapping[str, object]) -> tuple[dict[str, object], list[str]]:
     """Move deprecated flat names to their sections.
 
     Parameters
@@ -286,9 +286,9 @@ def migrate_deprecated(values: Mapping[str, Any]) -> tuple[dict[str, Any], list[
     return migrated, warnings
 
 
-def flatten(mapping: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
+def flatten(mapping: Mapping[str, object], prefix: str = '') -> dict[str, object]:
     """Nested sections -> dotted names (``{'serial': {'port': x}}`` -> ``{'serial.port': x}``)."""
-    flat: dict[str, Any] = {}
+    flat: dict[str, object] = {}
     for name, value in mapping.items():
         dotted = f'{prefix}.{name}' if prefix else str(name)
         if isinstance(value, Mapping):
@@ -298,21 +298,22 @@ def flatten(mapping: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
     return flat
 
 
-def nest(values: Mapping[str, Any]) -> dict[str, Any]:
+def nest(values: Mapping[str, object]) -> dict[str, object]:
     """Dotted names -> nested sections (the inverse of :func:`flatten`)."""
-    document: dict[str, Any] = {}
+    document: dict[str, object] = {}
     for dotted, value in values.items():
         *parents, leaf = dotted.split('.')
         target = document
         for part in parents:
-            target = target.setdefault(part, {})
-            if not isinstance(target, dict):
+            section = target.setdefault(part, {})
+            if not isinstance(section, dict):
                 raise ConfigError(dotted, value, f'{part} is a section, not a value')
+            target = section
         target[leaf] = value
     return document
 
 
-def build_driver_settings(mapping: Mapping[str, Any] | None, prefix: str = ''
+def build_driver_settings(mapping: Mapping[str, object] | None, prefix: str = ''
                           ) -> tuple[DriverSettings, list[str]]:
     """Build :class:`DriverSettings` from a (YAML) mapping that may use deprecated flat names.
 

@@ -45,7 +45,7 @@ import threading
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 
@@ -68,7 +68,7 @@ class SourceFailedError(RuntimeError):
 
 
 class Link(Protocol):
-    def read(self, max_bytes: int) -> Any:
+    def read(self, max_bytes: int) -> bytes | None:
         """A chunk, or None / ``b''`` when nothing arrived within the link's timeout."""
 
     def close(self) -> None:
@@ -105,7 +105,7 @@ class DecoderCounters:
 
 
 class FrameDecoder(Protocol):
-    def feed(self, chunk: Any) -> list[DecodedFrame]:
+    def feed(self, chunk: bytes) -> list[DecodedFrame]:
         """Frames completed by ``chunk``."""
 
     def reset(self) -> None:
@@ -125,16 +125,6 @@ class Backoff:
 
     def delay_s(self, attempt: int) -> float:
         return min(self.max_s, self.initial_s * self.factor ** min(attempt, 64))
-
-
-def _chunk_bytes(chunk: Any) -> int:
-    if isinstance(chunk, bytes | bytearray | memoryview):
-        return len(chunk)
-    return int(getattr(chunk, 'nbytes', 0))
-
-
-def _empty(chunk: Any) -> bool:
-    return chunk is None or (isinstance(chunk, bytes | bytearray | memoryview) and not chunk)
 
 
 class StreamingSource:
@@ -184,7 +174,7 @@ class StreamingSource:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
-        self._link: Any = None
+        self._link: Link | None = None
         self._connected = False
         self._ever_connected = False
         self.frames = 0
@@ -316,12 +306,12 @@ class StreamingSource:
     def _read_loop(self, link: Link) -> None:
         while not self._stop.is_set():
             chunk = link.read(self.read_size)
-            if _empty(chunk):
+            if not chunk:  # None or b'': nothing within the link's timeout
                 self._deliver()
                 continue
             received_ns = self.context.clock_ns()
             with self._lock:
-                self.bytes_read += _chunk_bytes(chunk)
+                self.bytes_read += len(chunk)
                 self._last_data = time.monotonic()
                 for item in self.decoder.feed(chunk):
                     if self._last_device_ns is not None and item.device_ns < self._last_device_ns:

@@ -30,7 +30,7 @@ import shutil
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from types import TracebackType
-from typing import Any, Literal
+from typing import Any, Literal, TypeVar
 
 from rosbags.interfaces import (
     ConnectionExtRosbag2,
@@ -73,6 +73,8 @@ _REPLACED = '.replaced'
 
 #: Largest metadata.yaml read (bytes): a bound on untrusted bags.
 MAX_METADATA_BYTES = 1 << 24
+
+M = TypeVar('M')
 
 _ZERO = QosTime(0, 0)  # "default" (infinite) deadline, lifespan and lease in rosbag2 metadata
 
@@ -262,7 +264,7 @@ class BagWriter:
         self._writer.write(connection, int(stamp_ns), cdr)
         self.counts[topic] += 1
 
-    def write_message(self, topic: str, msgtype: str, stamp_ns: int, message: Any,
+    def write_message(self, topic: str, msgtype: str, stamp_ns: int, message: object,
                       qos_profiles: Iterable[Qos] | None = None) -> None:
         """Serialize a rosbags message (``fmcw_radar.core.io.messages``) and write it."""
         self.write_raw(topic, msgtype, stamp_ns, messages.serialize(message, msgtype),
@@ -509,7 +511,7 @@ class BagReader:
         self.on_damage(error)
 
     def messages(self, topics: Iterable[str] | None = None
-                 ) -> Iterator[tuple[str, int, int, Any]]:
+                 ) -> Iterator[tuple[str, int, int, object]]:
         """Yield ``(topic, per-topic index, log time ns, message)``, deserialized.
 
         Raises
@@ -524,6 +526,22 @@ class BagReader:
                 raise BagError(str(error), path=self.path, topic=topic, index=index) from None
             yield topic, index, stamp, message
 
+    def typed_messages(self, topic: str, cls: type[M]) -> Iterator[tuple[int, int, M]]:
+        """Yield ``(per-topic index, log time ns, message)`` of one topic, each a ``cls``.
+
+        ``cls`` is a message class of ``messages.typestore`` (e.g. ``messages.PointCloud2``).
+
+        Raises
+        ------
+        BagError
+            As :meth:`messages`, or a topic whose messages are not ``cls``.
+        """
+        for _, index, stamp, message in self.messages([topic]):
+            try:
+                yield index, stamp, messages.expect(message, cls)
+            except MessageError as error:
+                raise BagError(str(error), path=self.path, topic=topic, index=index) from None
+
     def config(self, topic: str = TOPIC_CONFIG) -> RadarConfig | None:
         """The radar configuration of the first ``config`` message, or None without one.
 
@@ -536,8 +554,9 @@ class BagReader:
             return None
         for _, index, _, message in self.messages([topic]):
             try:
-                return messages.config_from_message(message, f'{self.path}:{topic}[{index}]')
-            except (ConfigError, AttributeError) as error:
+                return messages.config_from_message(messages.expect(message, messages.String),
+                                                    f'{self.path}:{topic}[{index}]')
+            except (ConfigError, MessageError) as error:
                 raise BagError(f'invalid configuration: {error}', path=self.path, topic=topic,
                                index=index) from None
         return None
@@ -576,7 +595,7 @@ class BagReader:
                            path=self.path, topic=topic)
         for topic_name, msgtype, _, data, index in self._indexed_raw([topic]):
             try:
-                image = messages.deserialize(data, msgtype)
+                image = messages.expect(messages.deserialize(data, msgtype), messages.Image)
                 frame = messages.frame_from_image(image, config, sequence=index)
             except (MessageError, FrameError) as error:
                 bad = BagError(f'bad frame: {error}', path=self.path, topic=topic_name,

@@ -11,7 +11,7 @@ the header and the message classes around it.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TypeVar
 
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
@@ -50,21 +50,45 @@ MAX_MESSAGE_BYTES = (1 << 25) + (1 << 20)
 
 _types = typestore.types
 
+M = TypeVar('M')
+
 
 class MessageError(ValueError):
     """Bytes that do not decode as the named message type, or a message too large."""
 
 
 # ---- serialization -------------------------------------------------------------------------
-def serialize(message: Any, msgtype: str | None = None) -> bytes:
+def serialize(message: object, msgtype: str | None = None) -> bytes:
     """CDR bytes (little-endian, with the 4-byte encapsulation header) of a message.
 
     ``msgtype`` defaults to the message's own ``__msgtype__``.
+
+    Raises
+    ------
+    MessageError
+        Not a message of the typestore, or one that does not serialize as ``msgtype``.
     """
-    return bytes(typestore.serialize_cdr(message, msgtype or message.__msgtype__))
+    name = msgtype or getattr(message, '__msgtype__', None)
+    if not isinstance(name, str) or name not in _types:
+        raise MessageError(f'{type(message).__name__} is not a message of a known type')
+    return bytes(typestore.serialize_cdr(message, name))
 
 
-def deserialize(data: bytes | memoryview, msgtype: str) -> Any:
+def expect(message: object, cls: type[M]) -> M:
+    """``message``, checked to be a ``cls`` (a message class of :data:`typestore`).
+
+    Raises
+    ------
+    MessageError
+        A message of another type.
+    """
+    if not isinstance(message, cls):
+        raise MessageError(f'{getattr(type(message), "__msgtype__", type(message).__name__)} '
+                           f'where {getattr(cls, "__msgtype__", cls.__name__)} was expected')
+    return message
+
+
+def deserialize(data: bytes | memoryview, msgtype: str) -> object:
     """Decode CDR bytes into a rosbags message of type ``msgtype``.
 
     Raises
@@ -97,8 +121,8 @@ def stamp(stamp_ns: int) -> Time:
     return Time(sec=sec, nanosec=nanosec)
 
 
-def stamp_ns(time: Any) -> int:
-    """Nanoseconds of a ``builtin_interfaces/Time`` (or anything with ``sec``, ``nanosec``)."""
+def stamp_ns(time: Time) -> int:
+    """Nanoseconds of a ``builtin_interfaces/Time``."""
     return int(time.sec) * 1_000_000_000 + int(time.nanosec)
 
 
@@ -125,7 +149,7 @@ def image_message(frame: RadarFrame, frame_id: str = DEFAULT_FRAME_ID,
     return Image(header=header(frame.stamp_ns, frame_id), **fields)
 
 
-def frame_from_image(message: Any, config: RadarConfig, sequence: int = 0) -> RadarFrame:
+def frame_from_image(message: Image, config: RadarConfig, sequence: int = 0) -> RadarFrame:
     """Decode an Image message into a RadarFrame checked against ``config``.
 
     ``sequence`` is the caller's count (Image carries no frame counter).
@@ -151,7 +175,7 @@ def config_message(config: RadarConfig) -> String:
     return String(data=radar_config_to_yaml(config))
 
 
-def config_from_message(message: Any, source: str = '<config message>') -> RadarConfig:
+def config_from_message(message: String, source: str = '<config message>') -> RadarConfig:
     """Parse a ``config`` String message (raises ConfigError)."""
     return radar_config_from_yaml(message.data, source)
 
@@ -170,7 +194,7 @@ def pointcloud_message(points: np.ndarray, stamp_ns: int,
                        is_dense=fields['is_dense'])
 
 
-def points_from_cloud(message: Any, names: list[str] | None = None) -> np.ndarray:
+def points_from_cloud(message: PointCloud2, names: list[str] | None = None) -> np.ndarray:
     """Structured array (packed, native) of a PointCloud2 message's points (PointCloudError)."""
     return cloud_fields_to_points(height=message.height, width=message.width,
                                   fields=message.fields, is_bigendian=message.is_bigendian,
@@ -197,7 +221,7 @@ def float64_array_message(values: np.ndarray, labels: tuple[str, ...] | None = N
                              data=values.reshape(-1))
 
 
-def array_from_float64_message(message: Any) -> np.ndarray:
+def array_from_float64_message(message: Float64MultiArray) -> np.ndarray:
     """The n-d array of a Float64MultiArray (shape from ``layout.dim``), checked against data."""
     shape = tuple(int(dim.size) for dim in message.layout.dim)
     offset = int(message.layout.data_offset)
@@ -212,7 +236,7 @@ def array_from_float64_message(message: Any) -> np.ndarray:
 __all__ = [
     'DEFAULT_FRAME_ID', 'FLOAT64_MULTI_ARRAY', 'HEADER', 'IMAGE', 'MAX_MESSAGE_BYTES',
     'POINTCLOUD2', 'STRING', 'FrameError', 'MessageError', 'array_from_float64_message',
-    'config_from_message', 'config_message', 'deserialize', 'float64_array_message',
+    'config_from_message', 'config_message', 'deserialize', 'expect', 'float64_array_message',
     'frame_from_image', 'header', 'image_message', 'pointcloud_message', 'points_from_cloud',
     'serialize', 'stamp', 'stamp_ns', 'string_message', 'typestore',
 ]

@@ -135,10 +135,12 @@ def read_truth(path: str | os.PathLike[str]) -> Iterator[BagTruth]:
         for topic, index, _, message in reader.messages(topics):
             try:
                 if topic == TOPIC_TRUTH_TARGETS:
-                    value: Any = (messages.stamp_ns(message.header.stamp),
-                                  messages.points_from_cloud(message))
+                    cloud = messages.expect(message, messages.PointCloud2)
+                    value: Any = (messages.stamp_ns(cloud.header.stamp),
+                                  messages.points_from_cloud(cloud))
                 else:
-                    value = messages.array_from_float64_message(message)
+                    value = messages.array_from_float64_message(
+                        messages.expect(message, messages.Float64MultiArray))
             except (MessageError, PointCloudError) as error:
                 raise BagError(f'bad truth message: {error}', path=reader.path, topic=topic,
                                index=index) from None

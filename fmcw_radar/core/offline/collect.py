@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+from rosbags.typesys.stores.ros2_jazzy import sensor_msgs__msg__PointCloud2 as PointCloud2
+from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__Float64MultiArray as Float64MultiArray
 
 from fmcw_radar.core.config import RadarConfig
 from fmcw_radar.core.frame import RadarFrame
@@ -20,6 +22,13 @@ from fmcw_radar.core.io import TOPIC_TRUTH_CHIRP_RANGES, TOPIC_TRUTH_TARGETS
 from fmcw_radar.core.io import messages as msgs
 from fmcw_radar.core.io.truth import TOPIC_TRUTH_CHIRP_VELOCITIES
 from fmcw_radar.core.offline import plots
+
+if TYPE_CHECKING:  # imaging and tracking are imported by the runs that use them
+    from fmcw_radar.core.imaging import ImagingPipeline
+    from fmcw_radar.core.imaging.clutter import BackgroundRemoval
+    from fmcw_radar.core.imaging.pipeline import ImagingResult
+    from fmcw_radar.core.tracking import Tracker, TrackOutput
+    from fmcw_radar.core.tracking.ellipse import Ellipse
 
 #: Most points kept for the accumulated point-cloud picture.
 MAX_PLOT_POINTS = 200_000
@@ -61,11 +70,11 @@ class PlotCollector:
         self.detail_frame: RadarFrame | None = None
         self.detail_index = -1
         self.detail_rank: tuple[int, int] = (-1, 0)
-        self.detail_background: Any = None
+        self.detail_background: BackgroundRemoval | None = None
         self.tracks: dict[int, TrackSeries] = {}
         self.trajectory: list[np.ndarray] = []
         self.trajectory_count = 0
-        self.ellipse: Any = None
+        self.ellipse: Ellipse | None = None
         self.velocity_window_s: float | None = None
         self.start_s: float | None = None
         self.truth_targets: dict[int, np.ndarray] = {}
@@ -73,18 +82,21 @@ class PlotCollector:
         self.truth_chirp_velocities: list[tuple[int, np.ndarray]] = []
 
     # ---- during the run -----------------------------------------------------------------
-    def add_truth(self, topic: str, index: int, stamp_ns: int, message: Any) -> None:
-        """Keep a ground-truth message (docs/raw-frames.md), logged at its frame's stamp."""
-        if topic == TOPIC_TRUTH_TARGETS:
+    def add_truth(self, topic: str, index: int, stamp_ns: int, message: object) -> None:
+        """Keep a ground-truth message (docs/raw-frames.md), logged at its frame's stamp.
+
+        A message of another type than the truth topic's is not kept (the plots go without).
+        """
+        if topic == TOPIC_TRUTH_TARGETS and isinstance(message, PointCloud2):
             self.truth_targets[index] = msgs.points_from_cloud(message)
-        elif topic == TOPIC_TRUTH_CHIRP_RANGES:
+        elif topic == TOPIC_TRUTH_CHIRP_RANGES and isinstance(message, Float64MultiArray):
             self.truth_chirp_ranges.append((stamp_ns, msgs.array_from_float64_message(message)))
-        elif topic == TOPIC_TRUTH_CHIRP_VELOCITIES:
+        elif topic == TOPIC_TRUTH_CHIRP_VELOCITIES and isinstance(message, Float64MultiArray):
             self.truth_chirp_velocities.append(
                 (stamp_ns, msgs.array_from_float64_message(message)))
 
-    def add_imaging(self, index: int, frame: RadarFrame, result: Any,
-                    background: Any = None) -> None:
+    def add_imaging(self, index: int, frame: RadarFrame, result: ImagingResult,
+                    background: BackgroundRemoval | None = None) -> None:
         """Keep a frame's points; remember the frame for the detail views if it is the best.
 
         ``background`` is the pipeline's clutter background before this frame (a copy, or
@@ -105,12 +117,12 @@ class PlotCollector:
             self.detail_index = index
             self.detail_background = background
 
-    def add_tracking(self, frame: RadarFrame, outputs: list[Any], tracker: Any) -> None:
+    def add_tracking(self, frame: RadarFrame, outputs: list[TrackOutput],
+                     tracker: Tracker) -> None:
         """Keep the valid samples of each track and the tracked bin's I/Q trajectory."""
         if self.start_s is None:
             self.start_s = frame.stamp_ns * 1e-9
-        self.velocity_window_s = getattr(getattr(tracker, 'params', None), 'velocity_window_s',
-                                         None)
+        self.velocity_window_s = tracker.params.velocity_window_s
         for output in outputs:
             if not output.valid or int(output.channel) != tracker.channels[0]:
                 continue
@@ -118,8 +130,7 @@ class PlotCollector:
             series.times_s.append(np.asarray(output.times_s, dtype=float))
             series.displacement_m.append(np.asarray(output.displacement_m, dtype=float))
             series.velocity_mps.append(np.asarray(output.velocity_mps, dtype=float))
-            series.velocity_times_s.append(np.asarray(
-                getattr(output, 'velocity_times_s', output.times_s), dtype=float))
+            series.velocity_times_s.append(np.asarray(output.velocity_times_s, dtype=float))
             series.range_m.append(np.asarray(output.range_m, dtype=float))
         iq, ellipse = trajectory_of(outputs, tracker)
         if iq is not None and self.trajectory_count < MAX_TRAJECTORY_SAMPLES:
@@ -185,7 +196,8 @@ class PlotCollector:
             f'truth (velocity: {self.velocity_window_s:g} s window mean)'
         return plots.MotionSeries(times - self.start_s, displacement, velocity, label)
 
-    def render(self, directory: str | Path, pipeline: Any = None) -> list[Path]:
+    def render(self, directory: str | Path, pipeline: ImagingPipeline | None = None
+               ) -> list[Path]:
         """Write every picture the run allows; return their paths."""
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
@@ -225,29 +237,28 @@ class PlotCollector:
         return written
 
 
-def trajectory_of(outputs: list[Any], tracker: Any) -> tuple[np.ndarray | None, Any]:
-    """The tracked bin's I/Q of track 0 in this frame and its fitted ellipse (when exposed)."""
+def trajectory_of(outputs: list[TrackOutput], tracker: Tracker
+                  ) -> tuple[np.ndarray | None, Ellipse | None]:
+    """The tracked bin's I/Q of track 0 in this frame and its fitted ellipse (None without)."""
     for output in outputs:
         if int(output.track_id) != 0 or int(output.channel) != tracker.channels[0]:
             continue
-        iq = getattr(output, 'iq', None)
-        ellipse = getattr(output, 'ellipse', None)
-        return (np.asarray(iq) if iq is not None else None), ellipse
+        return np.asarray(output.iq), output.ellipse
     return None, None
 
 
-def ellipse_parts(ellipse: Any) -> tuple[np.ndarray | None, tuple[float, float] | None]:
-    """Conic coefficients and centre of a fitted ellipse (None when unknown)."""
+def ellipse_parts(ellipse: Ellipse | None
+                  ) -> tuple[np.ndarray | None, tuple[float, float] | None]:
+    """Conic coefficients and centre of a fitted ellipse (None without one)."""
     if ellipse is None:
         return None, None
-    conic = getattr(ellipse, 'conic', None)
-    center = getattr(ellipse, 'center', None)
-    return (np.asarray(conic, dtype=float) if conic is not None else None,
-            (float(center[0]), float(center[1])) if center is not None else None)
+    return (np.asarray(ellipse.conic, dtype=float),
+            (float(ellipse.center[0]), float(ellipse.center[1])))
 
 
-def render_imaging_detail(pipeline: Any, frame: RadarFrame, index: int, directory: Path,
-                          truth: np.ndarray | None, background: Any = None) -> list[Path]:
+def render_imaging_detail(pipeline: ImagingPipeline, frame: RadarFrame, index: int,
+                          directory: Path, truth: np.ndarray | None,
+                          background: BackgroundRemoval | None = None) -> list[Path]:
     """Re-image one frame with the spectra kept; draw its range profile, range-Doppler map and
     angle spectra.
 
@@ -263,11 +274,13 @@ def render_imaging_detail(pipeline: Any, frame: RadarFrame, index: int, director
     result = detail.process(frame.samples)
     written = []
     config = detail.config
-    written.append(plots.plot_range_doppler(
-        result.range_doppler, np.asarray(detail.bin_ranges_m, dtype=float),
-        config.wavelength_m / (2 * detail.doppler_fft_size * config.chirp_loop_s),
-        directory / 'range_doppler.png',
-        title=f'Range-Doppler map after {detail.clutter_mode} clutter removal, frame {index}'))
+    if result.range_doppler is not None:  # asked for above (range_doppler_map)
+        written.append(plots.plot_range_doppler(
+            result.range_doppler, np.asarray(detail.bin_ranges_m, dtype=float),
+            config.wavelength_m / (2 * detail.doppler_fft_size * config.chirp_loop_s),
+            directory / 'range_doppler.png',
+            title=f'Range-Doppler map after {detail.clutter_mode} clutter removal, '
+                  f'frame {index}'))
     profile = np.asarray(result.range_profile, dtype=float)
     range_m = np.asarray(detail.bin_ranges_m, dtype=float)[:profile.size]
     truth_ranges = truth['range'].tolist() if truth is not None else []

@@ -14,8 +14,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__PointStamped as PointStamped
+from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__TwistStamped as TwistStamped
+from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__Vector3Stamped as Vector3Stamped
 
-from fmcw_radar.core.io import TOPIC_TRUTH_CHIRP_RANGES, TOPIC_TRUTH_TARGETS, BagReader
+from fmcw_radar.core.io import TOPIC_TRUTH_CHIRP_RANGES, TOPIC_TRUTH_TARGETS, BagError, BagReader
 from fmcw_radar.core.io import messages as msgs
 from fmcw_radar.core.io.truth import BagTruth, read_truth
 from fmcw_radar.core.offline.process import TOPIC_POINTS, track_topics
@@ -73,8 +76,8 @@ def read_points(path: str | os.PathLike[str], topic: str = TOPIC_POINTS
     with BagReader(path) as reader:
         if topic not in reader.topics:
             return {}
-        for _topic, _index, _log, message in reader.messages([topic]):
-            clouds[msgs.stamp_ns(message.header.stamp)] = msgs.points_from_cloud(message)
+        for _index, _log, cloud in reader.typed_messages(topic, msgs.PointCloud2):
+            clouds[msgs.stamp_ns(cloud.header.stamp)] = msgs.points_from_cloud(cloud)
     return clouds
 
 
@@ -119,11 +122,18 @@ def read_tracks(path: str | os.PathLike[str]) -> dict[int, TrackSeries]:
             values: dict[str, dict[int, float]] = {name: {} for name in topics}
             names = {topic: name for name, topic in topics.items()}
             present = [topic for topic in topics.values() if topic in reader.topics]
-            for topic, _index, _log, message in reader.messages(present):
+            for topic, index, _log, message in reader.messages(present):
                 name = names[topic]
-                value = (message.vector.x if name == 'displacement' else
-                         message.twist.linear.x if name == 'velocity' else message.point.x)
-                values[name][msgs.stamp_ns(message.header.stamp)] = float(value)
+                if isinstance(message, Vector3Stamped) and name == 'displacement':
+                    value, header = message.vector.x, message.header
+                elif isinstance(message, TwistStamped) and name == 'velocity':
+                    value, header = message.twist.linear.x, message.header
+                elif isinstance(message, PointStamped) and name == 'target_range':
+                    value, header = message.point.x, message.header
+                else:
+                    raise BagError(f'{type(message).__name__} is not a {name} message',
+                                   path=reader.path, topic=topic, index=index)
+                values[name][msgs.stamp_ns(header.stamp)] = float(value)
             stamps, displacement = _series(values['displacement'])
             velocity_stamps, velocity = _series(values['velocity'])
             range_stamps, ranges = _series(values['target_range'])

@@ -54,6 +54,7 @@ from fmcw_radar.core.io import (
     BagError,
     BagReader,
     BagWriter,
+    MessageError,
 )
 from fmcw_radar.core.io import messages as msgs
 from fmcw_radar.core.io.mcap_integrity import DamagedChunk
@@ -276,11 +277,12 @@ def iter_frame_messages(reader: BagReader, config: RadarConfig) -> Iterator[Fram
                                topic=TOPIC_FRAMES, index=error.index) from None
             raise
         try:
-            frame = msgs.frame_from_image(message, config, sequence=index)
-        except FrameError as error:
+            image = msgs.expect(message, msgs.Image)
+            frame = msgs.frame_from_image(image, config, sequence=index)
+        except (FrameError, MessageError) as error:
             raise BagError(f'frame disagrees with the configuration: {error}',
                            path=reader.path, topic=topic, index=index) from None
-        yield FrameMessage(index=index, frame=frame, frame_id=str(message.header.frame_id))
+        yield FrameMessage(index=index, frame=frame, frame_id=str(image.header.frame_id))
 
 
 class DamagedInputError(BagError):

@@ -25,7 +25,6 @@ import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from fmcw_radar.core.config import (
     ConfigError,
@@ -322,7 +321,7 @@ def resolve_radar(scenario: Scenario, source: str = '<memory>') -> RadarConfig:
                           source) from None
 
 
-def scenario_from_document(document: Mapping[str, Any], source: str = '<memory>',
+def scenario_from_document(document: Mapping[str, object], source: str = '<memory>',
                            base_dir: str | os.PathLike[str] | None = None) -> Scenario:
     """Build a scenario from a parsed YAML mapping.
 

@@ -75,7 +75,7 @@ def _number(shape: dict[str, Any], key: str, source: str, integer: bool = False)
     return int(value) if integer else float(value)
 
 
-def config_from_ifx_json(document: Any, source: str = 'config.json',
+def config_from_ifx_json(document: object, source: str = 'config.json',
                          name: str = 'bgt60tr13c') -> RadarConfig:
     """Derive the RadarConfig of an ifxdaq ``config.json`` document (see the module notes).
 
