@@ -57,6 +57,7 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -179,7 +180,7 @@ def sequence_from_config(config: RadarConfig, settings: IfxSettings) -> IfxSeque
         hp_cutoff_hz=settings.hp_cutoff_hz, lp_cutoff_hz=settings.lp_cutoff_hz)
 
 
-def read_ifx_json(path: str) -> dict[str, Any]:
+def read_ifx_json(path: str) -> dict[str, object]:
     """An ifxdaq ``config.json`` document (bounded read)."""
     file = Path(path)
     try:
@@ -216,8 +217,11 @@ def ifx_config(settings: DriverSettings) -> tuple[RadarConfig, IfxSequence]:
                               'either ifx.config_json or config_file, not both')
         document = read_ifx_json(ifx.config_json)
         config = config_from_ifx_json(document, ifx.config_json)
-        shape = document['device_config']['fmcw_single_shape']
         path = ifx.config_json
+        device = document.get('device_config')
+        shape = device.get('fmcw_single_shape') if isinstance(device, dict) else None
+        if not isinstance(shape, dict):  # config_from_ifx_json refused such a file already
+            raise ConfigError('device_config.fmcw_single_shape', shape, 'a JSON object', path)
         ifx = dataclasses.replace(
             ifx, tx_power_level=_json_int(shape, 'tx_power_level', ifx.tx_power_level, path),
             if_gain_db=_json_int(shape, 'if_gain_dB', ifx.if_gain_db, path),
@@ -234,7 +238,7 @@ class Sdk:
     """The imported SDK: which generation and its modules."""
 
     name: str                      # 'ifxradarsdk' or 'ifxAvian'
-    modules: dict[str, Any]
+    modules: dict[str, ModuleType]
 
 
 def load_sdk() -> Sdk:

@@ -90,7 +90,7 @@ class SerialDecoder:
                                extras={key: stats[key] for key in DECODER_EXTRAS})
 
 
-class SerialFrameSource(StreamingSource):
+class SerialFrameSource(StreamingSource[bytes]):
     """Read, decode and time-stamp frames from a serial URL on a background thread.
 
     Parameters

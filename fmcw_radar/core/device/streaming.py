@@ -45,7 +45,7 @@ import threading
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Generic, Protocol, TypeVar
 
 import numpy as np
 
@@ -67,8 +67,14 @@ class SourceFailedError(RuntimeError):
     reader stops retrying and the source ends with ``finished`` = the message, ``failed``."""
 
 
-class Link(Protocol):
-    def read(self, max_bytes: int) -> bytes | None:
+#: What a link reads and its decoder takes: bytes for a serial port, a frame for an SDK.
+Chunk = TypeVar('Chunk')
+_ChunkOut = TypeVar('_ChunkOut', covariant=True)
+_ChunkIn = TypeVar('_ChunkIn', contravariant=True)
+
+
+class Link(Protocol[_ChunkOut]):
+    def read(self, max_bytes: int) -> _ChunkOut | None:
         """A chunk, or None / ``b''`` when nothing arrived within the link's timeout."""
 
     def close(self) -> None:
@@ -104,8 +110,8 @@ class DecoderCounters:
     extras: Mapping[str, ExtraValue] = field(default_factory=dict)
 
 
-class FrameDecoder(Protocol):
-    def feed(self, chunk: bytes) -> list[DecodedFrame]:
+class FrameDecoder(Protocol[_ChunkIn]):
+    def feed(self, chunk: _ChunkIn) -> list[DecodedFrame]:
         """Frames completed by ``chunk``."""
 
     def reset(self) -> None:
@@ -127,7 +133,17 @@ class Backoff:
         return min(self.max_s, self.initial_s * self.factor ** min(attempt, 64))
 
 
-class StreamingSource:
+def _chunk_bytes(chunk: object) -> int:
+    if isinstance(chunk, bytes | bytearray | memoryview):
+        return len(chunk)
+    return int(getattr(chunk, 'nbytes', 0))
+
+
+def _empty(chunk: object) -> bool:
+    return chunk is None or (isinstance(chunk, bytes | bytearray | memoryview) and not chunk)
+
+
+class StreamingSource(Generic[Chunk]):
     """Read, decode and time-stamp frames from a link on a background thread.
 
     Parameters
@@ -152,7 +168,8 @@ class StreamingSource:
     """
 
     def __init__(self, kind: str, hardware_id: str, config: RadarConfig,
-                 open_link: Callable[[], Link], decoder: FrameDecoder, context: SourceContext,
+                 open_link: Callable[[], Link[Chunk]], decoder: FrameDecoder[Chunk],
+                 context: SourceContext,
                  *, read_size: int = 1 << 16, backoff: Backoff = Backoff(),
                  clock_window: int = 64, clock_warmup: int = 4) -> None:
         self.kind = kind
@@ -174,7 +191,7 @@ class StreamingSource:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
-        self._link: Link | None = None
+        self._link: Link[Chunk] | None = None
         self._connected = False
         self._ever_connected = False
         self.frames = 0
@@ -242,7 +259,7 @@ class StreamingSource:
         except Exception:  # a logging failure must not stop the reads
             pass
 
-    def _open(self) -> Link | None:
+    def _open(self) -> Link[Chunk] | None:
         attempt = 0
         while not self._stop.is_set():
             try:
@@ -303,15 +320,15 @@ class StreamingSource:
                 except (LinkError, OSError):
                     pass
 
-    def _read_loop(self, link: Link) -> None:
+    def _read_loop(self, link: Link[Chunk]) -> None:
         while not self._stop.is_set():
             chunk = link.read(self.read_size)
-            if not chunk:  # None or b'': nothing within the link's timeout
+            if chunk is None or _empty(chunk):
                 self._deliver()
                 continue
             received_ns = self.context.clock_ns()
             with self._lock:
-                self.bytes_read += len(chunk)
+                self.bytes_read += _chunk_bytes(chunk)
                 self._last_data = time.monotonic()
                 for item in self.decoder.feed(chunk):
                     if self._last_device_ns is not None and item.device_ns < self._last_device_ns:

@@ -190,8 +190,8 @@ class PeriodicMotion:
         start = self._index[-1] - self._cells + 1
         cut = int(np.searchsorted(self._index, start))
         if cut:
-            self._index, self._sum, self._time_sum, self._count = (
-                a[cut:] for a in (self._index, self._sum, self._time_sum, self._count))
+            self._index, self._sum = self._index[cut:], self._sum[cut:]
+            self._time_sum, self._count = self._time_sum[cut:], self._count[cut:]
         latest = float(times[-1])
         span = (self._index[-1] - self._index[0] + 1) / self.sample_rate_hz
         if latest < self._next_s or span < MIN_FILL * self.window_s:
