@@ -166,11 +166,16 @@ def latency_section(context: BenchContext) -> tuple[str, dict[str, Any]]:
         one_doppler = ImagingPipeline(scene_config, ImagingParams(range_peaks_only=False,
                                                                   doppler_components=1))
         components = per_component.process(scene_samples).doppler_components
-        stage = {name: [] for name in ('per component', 'one Doppler')}
-        for _ in range(5 if context.quick else 21):
+        # A small difference of two stages: CPU time (process_time, the least of batches of
+        # 10 runs in turns), which another job on the machine disturbs less than wall time.
+        stage: dict[str, list[float]] = {name: [] for name in ('per component', 'one Doppler')}
+        for _ in range(3 if context.quick else 15):
             for name, pipe in (('per component', per_component), ('one Doppler', one_doppler)):
-                stage[name].append(pipe.angle_inputs(scene_samples).timings_s['doppler'])
-        seconds = {name: statistics.median(values) for name, values in stage.items()}
+                start = time.process_time()
+                for _ in range(10):
+                    pipe.angle_inputs(scene_samples)
+                stage[name].append((time.process_time() - start) / 10)
+        seconds = {name: min(values) for name, values in stage.items()}
         cost = seconds['per component'] - seconds['one Doppler']
         doppler_rows.append([scene, len(components), int(np.sum(components > 1)),
                              int(components.max(initial=0)), seconds['one Doppler'] * 1e3,
@@ -188,10 +193,11 @@ def latency_section(context: BenchContext) -> tuple[str, dict[str, Any]]:
               'peak:\n\n'
             + markdown_table(['frame', 'mode', 'CFAR-occupied bins', 'processed bins',
                               'points', 'median ms', 'frames/s'], busy_rows)
-            + '\n\nCost of the TDM compensation per Doppler component (the `doppler` stage: '
-              'Doppler spectra, components, tone fit and corrections, then the covariances), '
-              'every CFAR-occupied bin, against one Doppler per bin (`doppler_components: '
-              '1`), medians in turns:\n\n'
+            + '\n\nCost of the TDM compensation per Doppler component: everything before '
+              'the angle stage (`angle_inputs`: range stage, Doppler spectra, components, tone '
+              'fit and corrections, covariances), every CFAR-occupied bin, against one Doppler '
+              'per bin (`doppler_components: 1`); CPU ms, the least of batches of 10 runs in '
+              'turns:\n\n'
             + markdown_table(['frame', 'bins', 'bins with > 1 component', 'most components',
                               'one Doppler ms', 'per component ms', 'cost ms'], doppler_rows))
     return body, figures

@@ -105,10 +105,12 @@ def refined_phase_rate(power: np.ndarray, peak: np.ndarray,
     of its neighbours (cyclic) and mapped to the signed range ``[-pi, pi) / T_loop``.
     """
     size = power.shape[-1]
-    log_power = np.log(np.maximum(power, 1e-300))
-    take = lambda offset: np.take_along_axis(  # noqa: E731
-        log_power, (peak + offset) % size, axis=-1)
-    frequency_bin = peak + parabolic_offset(take(-1), take(0), take(1))
+    # The log of the three values around each peak only (not of the whole spectrum).
+    around = np.take_along_axis(power, (peak[..., None, :] + np.array([[-1], [0], [1]]))
+                                .reshape(*peak.shape[:-1], -1) % size, axis=-1)
+    around = np.log(np.maximum(around, 1e-300)).reshape(*peak.shape[:-1], 3, -1)
+    frequency_bin = peak + parabolic_offset(around[..., 0, :], around[..., 1, :],
+                                            around[..., 2, :])
     frequency_bin = (frequency_bin + size / 2) % size - size / 2  # signed, cycles per loop * F
     return 2 * np.pi * frequency_bin / (size * chirp_loop_s)
 
@@ -166,20 +168,31 @@ def doppler_components(power: np.ndarray, chirps: int, chirp_loop_s: float,
         ``valid[:, 0]`` is always True (the peak).
     """
     batch, size = power.shape
-    left, right = np.roll(power, 1, axis=-1), np.roll(power, -1, axis=-1)
-    floor = np.maximum(power.max(axis=-1, keepdims=True) * 10 ** (-dynamic_range_db / 10),
-                       np.median(power, axis=-1, keepdims=True) * 10 ** (NOISE_MARGIN_DB / 10))
-    candidate = (power > left) & (power >= right) & (power >= floor)
-    count = min(int(candidate.sum(axis=-1).max(initial=0)), 4 * max_components) \
-        if max_components > 1 else 0
-    if count <= 1:
-        peak = np.argmax(power, axis=-1)[:, None]
-        return refined_phase_rate(power, peak, chirp_loop_s), np.ones((batch, 1), dtype=bool)
-    masked = np.where(candidate, power, -np.inf)
+    peak = np.argmax(power, axis=-1)[:, None]
+    single = refined_phase_rate(power, peak, chirp_loop_s)
+    if max_components == 1:
+        return single, np.ones((batch, 1), dtype=bool)
+    # Local maxima (cyclic) within the dynamic range; only bins with two or more go on.
+    peak_power = np.take_along_axis(power, peak, axis=-1)
+    candidate = (power > np.roll(power, 1, axis=-1)) & (power >= np.roll(power, -1, axis=-1)) \
+        & (power >= peak_power * 10 ** (-dynamic_range_db / 10))
+    rows = np.flatnonzero(candidate.sum(axis=-1) > 1)
+    if len(rows) == 0:
+        return single, np.ones((batch, 1), dtype=bool)
+    spectra, candidate = power[rows], candidate[rows]
+    candidate &= spectra >= np.median(spectra, axis=-1, keepdims=True) * 10 ** (
+        NOISE_MARGIN_DB / 10)
+    several = candidate.sum(axis=-1) > 1  # still, over the noise
+    if not np.any(several):
+        return single, np.ones((batch, 1), dtype=bool)
+    rows, spectra, candidate = rows[several], spectra[several], candidate[several]
+    count = min(int(candidate.sum(axis=-1).max()), 4 * max_components)
+    masked = np.where(candidate, spectra, -np.inf)
     # The strongest candidates of every bin, strongest first (the peak itself is one).
-    order = np.argsort(-masked, axis=-1)[:, :count]
-    strength = np.take_along_axis(masked, order, axis=-1)
-    valid = np.isfinite(strength)
+    order = np.argpartition(-masked, count - 1, axis=-1)[:, :count]
+    order = np.take_along_axis(order, np.argsort(
+        -np.take_along_axis(masked, order, axis=-1), axis=-1, kind='stable'), axis=-1)
+    valid = np.isfinite(np.take_along_axis(masked, order, axis=-1))
     # Drop a candidate within MIN_SEPARATION_BINS Doppler bins of a stronger one (cyclic).
     distance = np.abs(order[:, :, None] - order[:, None, :])
     distance = np.minimum(distance, size - distance) * (chirps / size)
@@ -188,11 +201,17 @@ def doppler_components(power: np.ndarray, chirps: int, chirp_loop_s: float,
     valid &= ~close.any(axis=-1)
     valid[:, 0] = True
     # Kept components first (stable: strongest first), at most max_components.
-    rank = np.argsort(~valid, axis=-1, kind='stable')[:, :max_components]
+    keep = min(count, max_components)
+    rank = np.argsort(~valid, axis=-1, kind='stable')[:, :keep]
     order = np.take_along_axis(order, rank, axis=-1)
     valid = np.take_along_axis(valid, rank, axis=-1)
     order = np.where(valid, order, order[:, :1])
-    return refined_phase_rate(power, order, chirp_loop_s), valid
+    rates = np.repeat(single, keep, axis=-1)
+    all_valid = np.zeros((batch, keep), dtype=bool)
+    all_valid[:, 0] = True
+    rates[rows] = refined_phase_rate(spectra, order, chirp_loop_s)
+    all_valid[rows] = valid
+    return rates, all_valid
 
 
 def compensate_tdm_components(snapshots: np.ndarray, phase_rate: np.ndarray,
