@@ -201,8 +201,19 @@ def test_without_a_cli_only_the_card_is_driven(tmp_path: Path) -> None:
 def failed_start(tmp_path: Path, timeout_s: float = 15.0, **options) -> Loopback:
     loop = Loopback(tmp_path, **options)
     started = time.monotonic()
-    loop.run(lambda: False, timeout_s=timeout_s)
-    assert time.monotonic() - started < timeout_s - 1, 'the source hung'
+    stacks: list[str] = []
+
+    def hung() -> bool:
+        if time.monotonic() - started > timeout_s - 2 and not stacks:   # say where it hangs
+            import sys
+            import traceback
+            stacks.extend(''.join(traceback.format_stack(frame))
+                          for frame in sys._current_frames().values())
+        return False
+
+    loop.run(hung, timeout_s=timeout_s)
+    assert time.monotonic() - started < timeout_s - 1, ('the source hung', loop.events,
+                                                        stacks)
     assert loop.source.failed and loop.source.finished, loop.events
     assert loop.frames == []
     assert loop.messages('error') == [loop.source.finished]

@@ -111,3 +111,45 @@ def test_installed_driver_publishes_the_emulated_card_and_imaging_finds_the_targ
          np.round(np.degrees(cloud_to_points(m)['azimuth']), 1).tolist(),
          np.round(np.degrees(cloud_to_points(m)['elevation']), 1).tolist())
         for m in clouds.snapshot()[:3]]
+
+
+def test_installed_driver_reports_a_card_that_never_answers(
+        colcon_install: Path, installed_env: dict[str, str], tmp_path: Path) -> None:
+    from diagnostic_msgs.msg import DiagnosticArray
+    cfg = tmp_path / 'profile.cfg'
+    cfg.write_text(LIVE_CFG)
+    card_ip = card_address(int(time.monotonic_ns() % 1000) + 500)
+    config_port, data_port = free_ports()
+    namespace = unique_namespace('dca_silent')
+    lib = colcon_install / 'lib' / 'fmcw_radar'
+    env = dict(installed_env, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    rclpy.init()
+    node = rclpy.create_node('dca1000_silent_probe')
+    diagnostics = Collector()
+    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics, 50)
+    messages: list[str] = []
+    with ProcessGroup(tmp_path, env) as processes:
+        processes.start('emulator', [
+            str(lib / 'fmcw-radar'), 'emulate', '--device', 'dca1000', '--cfg', str(cfg),
+            '--card-ip', card_ip, '--config-port', str(config_port), '--data-port',
+            str(data_port), '--no-cli', '--faults', 'card_silent=1', '--duration', '60',
+            '--quiet'])
+        driver = processes.start('driver', [
+            str(lib / 'driver_node'), '--ros-args', '-r', f'__ns:={namespace}',
+            '-p', 'source:=dca1000', '-p', f'dca1000.cli_config:={cfg}',
+            '-p', 'dca1000.host_ip:=127.0.0.1', '-p', f'dca1000.fpga_ip:={card_ip}',
+            '-p', f'dca1000.config_port:={config_port}', '-p', f'dca1000.data_port:={data_port}'])
+        try:
+            deadline = time.monotonic() + 30.0
+            while time.monotonic() < deadline and not any(
+                    'no valid answer from the DCA1000' in m for m in messages):
+                rclpy.spin_once(node, timeout_sec=0.1)
+                messages = [status.message for array in diagnostics.snapshot()
+                            for status in array.status if 'driver' in status.name
+                            and status.level in (2, b'\x02')]
+            assert driver.alive, processes.logs()          # an error, not a crash
+            assert any('no valid answer from the DCA1000' in m and card_ip in m
+                       for m in messages), (messages, processes.logs())
+        finally:
+            node.destroy_node()
+            rclpy.try_shutdown()
