@@ -3,6 +3,7 @@
 All measured side by side in one run, one thread (``make bench`` sets OMP_NUM_THREADS=1):
 
 - whole-pipeline latency on the paper's Table 2 frame, stage by stage;
+- the cost of each clutter removal mode and of the range-Doppler map;
 - a busy frame (busy_scene.yaml: 10 targets; also with every CFAR-occupied bin processed);
 - the angle stage: adaptive grid vs dense-grid SAMV at the fine step over the whole FOV
   (same implementation, same iterations), on the same covariances;
@@ -200,6 +201,44 @@ def latency_section(context: BenchContext) -> tuple[str, dict[str, Any]]:
               'turns:\n\n'
             + markdown_table(['frame', 'bins', 'bins with > 1 component', 'most components',
                               'one Doppler ms', 'per component ms', 'cost ms'], doppler_rows))
+    return body, figures
+
+
+def clutter_section(context: BenchContext) -> tuple[str, dict[str, Any]]:
+    """What each clutter removal mode and the range-Doppler map cost per frame.
+
+    Table 2 frames of different seeds in turn (``background`` must see a sequence: one frame
+    repeated would be removed as background from its second pass on).
+    """
+    frames = [table2_frame(seed)[1] for seed in range(4)]
+    config = table2_frame(0)[0]
+    repeat = 8 if context.quick else 41
+    rows, figures = [], {}
+    for label, params in (('chirp_mean (auto here)', ImagingParams(clutter_removal='chirp_mean')),
+                          ('background', ImagingParams(clutter_removal='background')),
+                          ('none', ImagingParams(clutter_removal='none')),
+                          ('chirp_mean + range_doppler_map', ImagingParams(
+                              range_doppler_map=True))):
+        pipeline = ImagingPipeline(config, params)
+        stages: dict[str, list[float]] = {}
+        for index in range(repeat + 2):
+            timings = pipeline.process(frames[index % len(frames)]).timings_s
+            if index >= 2:
+                for name, value in timings.items():
+                    stages.setdefault(name, []).append(value)
+        medians = {name: statistics.median(values) * 1e3 for name, values in stages.items()}
+        rows.append([label, medians['range'], medians.get('range_doppler', 0.0),
+                     medians['total']])
+        key = label.split(' ')[0] if 'map' not in label else 'range_doppler_map'
+        figures[f'imaging.clutter_{key}_range_ms'] = round(medians['range'], 3)
+        if 'range_doppler' in medians:
+            figures['imaging.range_doppler_map_ms'] = round(medians['range_doppler'], 3)
+    body = ('Table 2 frames (four seeds in turn), median over '
+            f'{repeat} frames, ms: the `range` stage (FFT, clutter removal, profile, CFAR), the '
+            'range-Doppler map when enabled, and the whole `process()` (docs/imaging.md, '
+            '"Clutter removal"):\n\n'
+            + markdown_table(['clutter removal', 'range stage ms', 'range-Doppler map ms',
+                              'total ms'], rows))
     return body, figures
 
 
@@ -686,6 +725,7 @@ def run(context: BenchContext) -> Section:
     start = time.perf_counter()
     parts, figures = [], {}
     for title, function in (('Latency and throughput', latency_section),
+                            ('Clutter removal and the range-Doppler map', clutter_section),
                             ('Adaptive grid vs dense grid', dense_vs_adaptive_section),
                             ('Adaptive grid at equal accuracy', equal_accuracy_section),
                             ('Estimator times (paper Table 3)', estimator_times_section),

@@ -192,9 +192,13 @@ def test_range_doppler_map_is_bounded() -> None:
 
     config = load_radar_config('iwr6843_60ghz')
     pipeline = ImagingPipeline(config, ImagingParams(range_doppler_map=True))
-    assert len(pipeline.bin_ranges_m) * 12 * pipeline.doppler_fft_size <= \
-        MAX_RANGE_DOPPLER_VALUES
+    assert pipeline.range_doppler_size == 128
+    assert len(pipeline.bin_ranges_m) * 12 * 128 <= MAX_RANGE_DOPPLER_VALUES
+    long_chirps = dataclasses.replace(config, profile=dataclasses.replace(
+        config.profile, chirps_per_frame=1024, frame_period_s=0.2))
     with pytest.raises(ConfigError, match='range_doppler_map'):
-        ImagingPipeline(config, ImagingParams(range_doppler_map=True, range_fft_size=4096,
-                                              doppler_fft_size=1024))
-    ImagingPipeline(config, ImagingParams(range_fft_size=4096, doppler_fft_size=1024))
+        ImagingPipeline(long_chirps, ImagingParams(range_doppler_map=True, range_fft_size=2048))
+    ImagingPipeline(long_chirps, ImagingParams(range_fft_size=2048))
+    assert [ImagingPipeline(dataclasses.replace(config, profile=dataclasses.replace(
+        config.profile, chirps_per_frame=chirps))).range_doppler_size
+        for chirps in (1, 2, 3, 96)] == [1, 2, 4, 128]

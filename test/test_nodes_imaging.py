@@ -111,7 +111,7 @@ def test_range_doppler_topic_is_off_by_default_and_carries_the_pipeline_map(
         expected = pipeline.process(frame.samples).range_doppler
         assert message.encoding == '32FC1' and message.is_bigendian == 0
         assert (message.height, message.width) == expected.shape == (
-            config.samples_per_chirp, pipeline.doppler_fft_size)
+            config.samples_per_chirp, pipeline.range_doppler_size)
         assert message.step == message.width * 4
         assert stamp_to_ns(message.header.stamp) == frame.stamp_ns
         assert message.header.frame_id == 'radar_link'
@@ -120,7 +120,7 @@ def test_range_doppler_topic_is_off_by_default_and_carries_the_pipeline_map(
         # The targets are where they should be: the strongest cell of their range row sits
         # within one Doppler resolution cell of their velocity (clutter removal notches zero
         # Doppler, which pushes the peak of these slow movers outwards).
-        step = config.wavelength_m / (2 * pipeline.doppler_fft_size * config.chirp_loop_s)
+        step = config.wavelength_m / (2 * pipeline.range_doppler_size * config.chirp_loop_s)
         for target in TARGETS:
             row = int(round(target.range_m / pipeline.bin_spacing_m))
             column = int(np.argmax(values[row]))

@@ -199,14 +199,16 @@ class ImagingPipeline:
         self.slot_offsets_s = slot_offsets_s(config)
         self.doppler_fft_size = doppler_fft_size(config.chirps_per_frame,
                                                  params.doppler_fft_size)
-        map_values = num_bins * config.num_virtual * self.doppler_fft_size
+        #: Doppler columns of the range-Doppler map: the chirps rounded up to a power of two
+        #: (a picture needs no 4x interpolation, and it is 3-4x cheaper).
+        self.range_doppler_size = 1 << max(config.chirps_per_frame - 1, 0).bit_length()
+        map_values = num_bins * config.num_virtual * self.range_doppler_size
         if params.range_doppler_map and map_values > MAX_RANGE_DOPPLER_VALUES:
             raise ConfigError('imaging.range_doppler_map', True,
                               f'off for this configuration: its Doppler FFT over every range '
                               f'bin holds {num_bins} x {config.num_virtual} x '
-                              f'{self.doppler_fft_size} values, more than '
-                              f'{MAX_RANGE_DOPPLER_VALUES} (reduce range_fft_size or '
-                              'doppler_fft_size)')
+                              f'{self.range_doppler_size} values, more than '
+                              f'{MAX_RANGE_DOPPLER_VALUES} (reduce range_fft_size)')
         self.counters = {'frames': 0, 'rejected_frames': 0, 'points': 0}
         self.chirp_mean_cutoff_mps = chirp_mean_cutoff_mps(config)
         self.clutter_mode = resolve_clutter_mode(params.clutter_removal, config,
@@ -396,7 +398,7 @@ class ImagingPipeline:
         range_doppler = None
         if self.params.range_doppler_map:
             tick = time.perf_counter()
-            range_doppler = range_doppler_map(spectrum, self.doppler_fft_size, scale)
+            range_doppler = range_doppler_map(spectrum, self.range_doppler_size, scale)
             timings['range_doppler'] = time.perf_counter() - tick
         tick = time.perf_counter()
         components = np.zeros(len(bins), dtype=int)
@@ -467,7 +469,8 @@ def range_doppler_map(spectrum: np.ndarray, fft_size: int, scale: float = 1.0) -
         Range spectrum over chirps and channels (after clutter removal), in units of
         ``scale`` times the frame's own.
     fft_size : int
-        Doppler FFT points F (:func:`doppler_fft_size`).
+        Doppler FFT points F (the pipeline uses the chirps per frame rounded up to a power
+        of two, ``ImagingPipeline.range_doppler_size``).
     scale : float
         Factor of the spectrum's units; the map is in the frame's own units.
 

@@ -277,7 +277,7 @@ def render_imaging_detail(pipeline: ImagingPipeline, frame: RadarFrame, index: i
     if result.range_doppler is not None:  # asked for above (range_doppler_map)
         written.append(plots.plot_range_doppler(
             result.range_doppler, np.asarray(detail.bin_ranges_m, dtype=float),
-            config.wavelength_m / (2 * detail.doppler_fft_size * config.chirp_loop_s),
+            config.wavelength_m / (2 * detail.range_doppler_size * config.chirp_loop_s),
             directory / 'range_doppler.png',
             title=f'Range-Doppler map after {detail.clutter_mode} clutter removal, '
                   f'frame {index}'))
