@@ -147,7 +147,20 @@ class FrameAssembler:
         stats.bytes += length
         start = byte_count - self._origin
         end = start + length
-        if start >= self._high and start - self._high <= self.max_jump_bytes and start >= 0:
+        high = self._high
+        if start == high and end - self._base <= self.ring_bytes:
+            # The common case, kept lean: the next bytes of the stream, room in the ring.
+            self._run_length = 0
+            position = start % self.ring_bytes
+            if position + length <= self.ring_bytes:
+                self._view[position:position + length] = payload
+            else:
+                self._write(start, payload)
+            self._high = end
+            if end < self._base + self.frame_bytes:
+                return []
+            return self._emit(arrival_ns)
+        if start >= high and start - high <= self.max_jump_bytes and start >= 0:
             self._run_length = 0
             out = self._make_room(end, arrival_ns) if end - self._base > self.ring_bytes \
                 else []
@@ -158,7 +171,7 @@ class FrameAssembler:
                 self._holes.append([self._high, start])
             self._write(start, payload)
             self._high = end
-        elif end <= self._base or start < 0 or start - self._high > self.max_jump_bytes:
+        elif end <= self._base or start < 0 or start - high > self.max_jump_bytes:
             return self._out_of_window(byte_count, length, payload, arrival_ns)
         else:
             self._run_length = 0
