@@ -12,7 +12,7 @@ Table 2 covariance (one range bin, one thread):
   (:mod:`bench.compiled_samv`, numba; the ``O(F G)`` products through the same BLAS), fitted
   as ``t(G) = f + c G``: ``f`` is what an iteration costs whatever its grid (the 12 x 12
   model covariance, inverse, sandwich and noise update), ``c`` the cost per grid point;
-- SAMV-only ratios on the grids the pipeline uses (coarse 114 points x 15 iterations + the
+- SAMV-only ratios on the grids the pipeline uses (coarse 114 points x 8 iterations + the
   joint fine window x 20 against the 9234-point lattice x 20), numpy and compiled;
 - the bound: with ``n_a`` adaptive and ``n_d`` dense point-iterations and ``I_a``, ``I_d``
   iterations, ``ratio = (I_d f + n_d c) / (I_a f + n_a c) <= n_d / n_a``, and the ``f`` at

@@ -69,7 +69,7 @@
       # work for SAMV-2)
       iterations: 20
       # iterations on the coarse grid (0: the same as iterations)
-      coarse_iterations: 15
+      coarse_iterations: 8
       # fine-stage SAMV-2 over-relaxation omega in p <- p (num/den)^omega (1: the paper; 2 needs
       # half the iterations, same fixed points), ramped to 1 between 25 and 35 dB snapshot SNR;
       # the coarse stage always uses 1, as over-relaxing a grid too coarse for the sources

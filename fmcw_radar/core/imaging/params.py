@@ -105,7 +105,7 @@ class ImagingParams:
     iterations: int = field(default=20, metadata=spec(
         'fixed iteration count of SAMV / IAA on the fine grid (relative-change stopping '
         'does not work for SAMV-2)', min=1, max=200))
-    coarse_iterations: int = field(default=15, metadata=spec(
+    coarse_iterations: int = field(default=8, metadata=spec(
         'iterations on the coarse grid (0: the same as iterations)', min=0, max=200))
     samv_relaxation: float = field(default=2.0, metadata=spec(
         'fine-stage SAMV-2 over-relaxation omega in p <- p (num/den)^omega (1: the paper; 2 '
