@@ -42,6 +42,10 @@ def test_frames_are_bit_identical_to_the_import_of_the_same_bytes(tmp_path: Path
     assert lines[:2] == ['sensorStop', 'flushCfg'] and lines[-2:] == ['sensorStart',
                                                                       'sensorStop']
     assert any('FPGA version 2.8' in message for message in loop.messages('info'))
+    # The demo's "Ignored:" reply to the first sensorStop is a warning, not an error.
+    assert any("'sensorStop': Ignored: Sensor is already stopped" in message
+               for message in loop.messages('warn'))
+    assert loop.source.cli is None and loop.source.card is not None  # closed, then released
 
 
 def test_stamps_are_the_first_chirp_times_within_the_smallest_delivery_delay(
@@ -414,3 +418,33 @@ def test_ctrl_c_in_capture_stops_the_radar_then_the_card(tmp_path: Path) -> None
     stats = loop.emulator.stats
     assert stats.cli_lines[-1] == 'sensorStop' and stats.commands[-1] == 'RECORD_STOP'
     assert not loop.emulator.streaming
+
+
+def test_the_emulator_plays_an_adc_data_bin(tmp_path: Path) -> None:
+    from dca1000_harness import free_ports
+    from test_import_dca1000 import simulated_counts
+
+    from fmcw_radar.core.device.dca1000_emulator import Dca1000Emulator, capture_frame_bytes
+    from fmcw_radar.core.io.importers import write_dca1000_capture
+    first = Loopback(tmp_path, max_frames=1)       # only for its .cfg and config
+    first.emulator.close()
+    counts = simulated_counts(first.config, num_frames=6)
+    capture = tmp_path / 'played.bin'
+    write_dca1000_capture(capture, counts, first.config)
+    config_port, data_port = free_ports()
+    emulator = Dca1000Emulator(first.config, capture_frame_bytes(capture, first.config),
+                               card_ip=first.card_ip, config_port=config_port,
+                               data_port=data_port, cli=False, max_runtime_s=30)
+    frames: list = []
+    source = Dca1000FrameSource(first.cfg, frames.append, host_ip='127.0.0.1',
+                                fpga_ip=first.card_ip, config_port=config_port,
+                                data_port=data_port)
+    with emulator:
+        source.start()
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and len(frames) < 6:
+            time.sleep(0.02)
+        source.stop()
+    assert [frame.sequence for frame in frames] == list(range(6))   # then the file ended
+    for frame, expected in zip(frames, counts, strict=True):
+        np.testing.assert_array_equal(frame.samples, expected)

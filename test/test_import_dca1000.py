@@ -304,6 +304,25 @@ def test_iq_order_on_the_command_line(tmp_path: Path, capsys) -> None:
               '--iq-order', 'swapped', '--out', str(tmp_path / 'other')])
 
 
+def test_board_on_the_command_line(tmp_path: Path, capsys) -> None:
+    from fmcw_radar.core.config.boards import apply_board
+    config, _, _ = config_from_mmwave_cfg(ISK_CFG)
+    counts = simulated_counts(config, num_frames=1)
+    capture = tmp_path / 'adc_data.bin'
+    write_dca1000_capture(capture, counts, config)
+    cfg = write_cfg(tmp_path)
+    assert main(['import', str(capture), '--format', 'dca1000', '--cfg', str(cfg),
+                 '--board', 'iwr6843aop', '--out', str(tmp_path / 'bag')]) == 0
+    assert 'antennas: board iwr6843aop' in capsys.readouterr().out
+    with BagReader(tmp_path / 'bag') as reader:
+        assert reader.config() == apply_board(config, 'iwr6843aop')
+    _, decoded = next(iter(read_frames(tmp_path / 'bag')))
+    np.testing.assert_array_equal(decoded.samples[:, 1::2], -counts[0][:, 1::2])  # RX2, RX4
+    assert main(['import', str(capture), '--format', 'dca1000', '--cfg', str(cfg),
+                 '--board', 'nosuchboard', '--out', str(tmp_path / 'other')]) == 2
+    assert 'iwr6843isk' in capsys.readouterr().err
+
+
 # ---- import checks (issue 13 section 5) -------------------------------------------------------
 def test_frame_count_of_frame_cfg_is_checked_against_the_file(tmp_path: Path, capsys) -> None:
     config, _, _ = config_from_mmwave_cfg(ISK_CFG)

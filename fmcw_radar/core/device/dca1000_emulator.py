@@ -447,6 +447,7 @@ class Dca1000Emulator:
         start = time.monotonic()
         stats.record_start_s = start
         index = 0
+        ended = False
 
         def send(packet_count: int, payload: bytes) -> None:
             nonlocal sequence, held
@@ -483,6 +484,7 @@ class Dca1000Emulator:
                 break
             frame = self.frame_bytes(index)
             if frame is None:
+                ended = True                      # the end of the capture played
                 break
             if self._record is not None:
                 self._record.write(frame)
@@ -538,7 +540,7 @@ class Dca1000Emulator:
                 self._sendto(sock, held[1], destination)
         if self._record is not None:
             self._record.flush()
-        if self.max_frames is not None and index >= self.max_frames:
+        if ended or self.max_frames is not None and index >= self.max_frames:
             # The record is over: wait for the driver's RECORD_STOP / sensorStop, then stop.
             while not self._expired() and self._active()[0]:
                 self._stop.wait(0.01)
@@ -579,16 +581,18 @@ def capture_frame_bytes(path: str | os.PathLike[str], config: RadarConfig, loop:
         A file that holds no whole frame.
     """
     size = stream_frame_bytes(config)
-    count = Path(path).stat().st_size // size
+    capture = Path(path)
+    count = capture.stat().st_size // size
     if count == 0:
         raise ConfigError('capture', str(path), f'a file of at least one {size}-byte frame')
-    stream = Path(path).open('rb')
 
     def frame_bytes(index: int) -> bytes | None:
         if index >= count and not loop:
             return None
-        stream.seek(index % count * size)
-        return stream.read(size)
+        with capture.open('rb') as stream:
+            stream.seek(index % count * size)
+            data = stream.read(size)
+        return data if len(data) == size else None     # the file shrank meanwhile
     return frame_bytes
 
 
