@@ -10,10 +10,10 @@ Measured side by side in the same run, one thread:
   packing / unpacking (what drivers that build clouds point by point do).
 - Bags: frames -> MCAP / sqlite3 bag with ``BagWriter`` and back with ``read_frames``, against
   writing and reading the same CDR bytes to a plain file (the disk floor).
-- MCAP integrity: what the CRCs cost. Writing: the sealing pass (``seal_mcap``, timed alone on
-  the written file) against the whole ``BagWriter`` run. Reading: ``read_frames`` of the sealed
-  bag (chunk CRCs checked) against the same bag with its chunk CRCs cleared (nothing to check)
-  and against the rosbags reader on that copy (the reading path before CRCs).
+- MCAP integrity: what the CRCs cost. Writing the same CDR bytes with the rosbags writer (CRCs
+  0, as before) and with the package's (chunk and summary CRCs). Reading with ``read_frames``
+  (chunk CRCs checked), the same bag with its chunk CRCs cleared (nothing to check), and the
+  rosbags reader on that copy (the reading path before CRCs), decoding alike.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from bench.common import BenchContext, Section, markdown_table, median_seconds
 from fmcw_radar.core.config import load_radar_config
 from fmcw_radar.core.frame import RadarFrame
 from fmcw_radar.core.io import BagWriter, messages, read_frames
-from fmcw_radar.core.io.mcap_integrity import McapChunks, seal_mcap
+from fmcw_radar.core.io.mcap_integrity import McapChunks
 
 POINT_DTYPE = np.dtype([(name, '<f4') for name in (
     'x', 'y', 'z', 'range', 'azimuth', 'elevation', 'intensity', 'velocity', 'snr')])
@@ -204,52 +204,62 @@ def _clear_chunk_crcs(file: Path) -> None:
 
 
 def crc_rows(context: BenchContext, figures: dict[str, float]) -> list[list[object]]:
-    from rosbags.rosbag2 import Reader
+    """Write and read throughput with the MCAP CRCs, against the same without them."""
+    from rosbags.rosbag2 import Reader, Writer
+    from rosbags.rosbag2.enums import StoragePlugin
+
+    from fmcw_radar.core.io.bag import BAG_VERSION, _CrcWriter
 
     frame, config = random_frame('iwr6843_60ghz', seed=3)
     count = 20 if context.quick else 200
     period = round(config.frame_period_s * 1e9)
+    cdr = encode_image(frame)
     repeat = 1 if context.quick else 3
-    rows = []
     with tempfile.TemporaryDirectory(prefix='bench_crc_') as folder:
-        path = Path(folder) / 'sealed'
+        root = Path(folder)
 
-        def write() -> None:
+        def write(writer_class: type[Writer], name: str) -> None:
+            path = root / name
             shutil.rmtree(path, ignore_errors=True)
-            with BagWriter(path) as bag:
-                bag.write_config(config, frame.stamp_ns)
+            with writer_class(path, version=BAG_VERSION,
+                              storage_plugin=StoragePlugin.MCAP) as writer:
+                connection = writer.add_connection('/radar/frames', messages.IMAGE,
+                                                   typestore=messages.typestore)
                 for k in range(count):
-                    bag.write_frame(RadarFrame(frame.samples, stamp_ns=frame.stamp_ns + k * period))
+                    writer.write(connection, frame.stamp_ns + k * period, cdr)
 
-        write_s = median_seconds(write, repeat=repeat, warmup=0)
-        (file,) = path.glob('*.mcap')
-        megabytes = file.stat().st_size / 1e6
-        seal_s = median_seconds(lambda: seal_mcap(file), repeat=repeat, warmup=0)
-        read_sealed = median_seconds(lambda: sum(1 for _ in read_frames(path)), repeat=repeat)
-        unsealed = Path(folder) / 'unsealed'
-        shutil.copytree(path, unsealed)
-        _clear_chunk_crcs(next(unsealed.glob('*.mcap')))
-        read_unsealed = median_seconds(lambda: sum(1 for _ in read_frames(unsealed)),
-                                       repeat=repeat)
+        before_s = median_seconds(lambda: write(Writer, 'plain'), repeat=repeat, warmup=1)
+        after_s = median_seconds(lambda: write(_CrcWriter, 'crc'), repeat=repeat, warmup=1)
+        megabytes = next((root / 'crc').glob('*.mcap')).stat().st_size / 1e6
+        plain = root / 'plain'
+        with BagWriter(root / 'sealed') as bag:
+            bag.write_config(config, frame.stamp_ns)
+            for k in range(count):
+                bag.write_frame(RadarFrame(frame.samples, stamp_ns=frame.stamp_ns + k * period))
+        shutil.rmtree(plain)
+        shutil.copytree(root / 'sealed', plain)
+        _clear_chunk_crcs(next(plain.glob('*.mcap')))
+        read_checked = median_seconds(lambda: sum(1 for _ in read_frames(root / 'sealed')),
+                                      repeat=repeat)
+        read_unchecked = median_seconds(lambda: sum(1 for _ in read_frames(plain)),
+                                        repeat=repeat)
 
         def read_rosbags() -> int:
-            with Reader(unsealed) as reader:
+            with Reader(plain) as reader:
                 return sum(1 for connection, _, data in reader.messages()
                            if connection.topic == '/radar/frames' and
-                           messages.frame_from_image(messages.deserialize(data, messages.IMAGE),
-                                                     config) is not None)
+                           messages.frame_from_image(messages.expect(messages.deserialize(
+                               data, messages.IMAGE), messages.Image), config) is not None)
 
         assert read_rosbags() == count
         read_before = median_seconds(read_rosbags, repeat=repeat)
-        rows.append([count, f'{megabytes:.1f}', megabytes / write_s, megabytes / seal_s,
-                     f'{100 * seal_s / write_s:.0f} %', megabytes / read_sealed,
-                     megabytes / read_unsealed, megabytes / read_before])
-        figures['io.crc_seal_mb_s'] = megabytes / seal_s
-        figures['io.crc_seal_share_of_write'] = seal_s / write_s
-        figures['io.crc_read_checked_mb_s'] = megabytes / read_sealed
-        figures['io.crc_read_unchecked_mb_s'] = megabytes / read_unsealed
-        figures['io.crc_read_rosbags_mb_s'] = megabytes / read_before
-    return rows
+    figures['io.crc_write_mb_s'] = megabytes / after_s
+    figures['io.crc_write_before_mb_s'] = megabytes / before_s
+    figures['io.crc_read_checked_mb_s'] = megabytes / read_checked
+    figures['io.crc_read_unchecked_mb_s'] = megabytes / read_unchecked
+    figures['io.crc_read_rosbags_mb_s'] = megabytes / read_before
+    return [[count, f'{megabytes:.1f}', megabytes / before_s, megabytes / after_s,
+             megabytes / read_before, megabytes / read_unchecked, megabytes / read_checked]]
 
 
 def run(context: BenchContext) -> Section:
@@ -275,14 +285,14 @@ def run(context: BenchContext) -> Section:
         'write / read of the same bytes (page cache, so the floor is memory speed).', '',
         markdown_table(['storage', 'frames', 'MB', 'write MB/s', 'read MB/s', 'read frames/s',
                         'plain write MB/s', 'plain read MB/s'], bags), '',
-        'What the MCAP CRCs cost (`core.io.mcap_integrity`): the sealing pass on close, timed '
-        'alone on the written file, against the whole `BagWriter` write (which includes it); '
-        'reading with `read_frames` (decode + validate) with the chunk CRCs checked, with '
-        'them cleared (0: nothing to check), and with the rosbags reader on the cleared copy '
-        '(the reading path before CRCs, same decode).', '',
-        markdown_table(['frames', 'MB', 'write MB/s (sealed)', 'seal MB/s', 'seal share of write',
-                        'read MB/s (CRCs checked)', 'read MB/s (no CRCs)',
-                        'read MB/s (rosbags, before)'], crcs),
+        'What the MCAP CRCs cost (`core.io.mcap_integrity`): 60 GHz frame CDR bytes written '
+        'with the rosbags writer (CRCs 0, before) and with the package\'s (chunk CRC as each '
+        'chunk closes, summary CRC on close); frames read with the rosbags reader (before), '
+        'with `read_frames` on a copy whose chunk CRCs are cleared, and with `read_frames` '
+        'checking them (decode + validate in all three).', '',
+        markdown_table(['frames', 'MB', 'write MB/s (before)', 'write MB/s (CRCs)',
+                        'read MB/s (rosbags, before)', 'read MB/s (no CRCs)',
+                        'read MB/s (CRCs checked)'], crcs),
     ])
     return Section(title='Raw frames, point clouds and bags (I/O)', body=body,
                    command='python -m bench.run_all --only io', figures=figures, order=40)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-from mcap.stream_reader import StreamReader
+from mcap.stream_reader import CRCValidationError, StreamReader
 from rosbags.rosbag2 import Reader
 
 from fmcw_radar.cli.main import main
@@ -30,7 +30,7 @@ from fmcw_radar.core.io import (
     staging_path,
 )
 from fmcw_radar.core.io import messages as msgs
-from fmcw_radar.core.io.mcap_integrity import McapChunks, McapIntegrityError, seal_mcap
+from fmcw_radar.core.io.mcap_integrity import McapChunks, McapIntegrityError, seal_summary
 from fmcw_radar.core.offline.process import DamagedInputError, ProcessOptions, process_bag
 
 FRAMES = 12  # table2_two_targets frames are 885 kB: two per 1 MiB chunk, six frame chunks
@@ -77,7 +77,7 @@ def clear_chunk_crcs(file: Path) -> None:
 
 
 # ---- writing ---------------------------------------------------------------------------------
-def test_written_chunks_data_and_summary_carry_their_crcs(simulated: Path) -> None:
+def test_written_chunks_and_summary_carry_their_crcs(simulated: Path) -> None:
     file = mcap_file(simulated)
     data = file.read_bytes()
     chunks = McapChunks(file).chunks
@@ -95,11 +95,19 @@ def test_written_chunks_data_and_summary_carry_their_crcs(simulated: Path) -> No
     assert summary_offset_start > summary_start
 
 
-def test_official_mcap_reader_validates_our_crcs(simulated: Path) -> None:
+def test_official_mcap_reader_validates_our_crcs(simulated: Path, tmp_path: Path) -> None:
     with mcap_file(simulated).open('rb') as stream:
-        records = list(StreamReader(stream, validate_crcs=True).records)  # chunks and data
-    assert any(type(record).__name__ == 'DataEnd' and record.data_section_crc
-               for record in records)
+        records = list(StreamReader(stream, validate_crcs=True).records)  # every chunk checked
+    assert sum(type(record).__name__ == 'Message' for record in records) == 1 + 4 * FRAMES
+    # The data-section CRC is left at 0 (not computed), as the MCAP libraries do by default.
+    assert [record.data_section_crc for record in records
+            if type(record).__name__ == 'DataEnd'] == [0]
+    # The same reader refuses a damaged chunk of ours: the CRC it checks is the real one.
+    bag = copy_bag(simulated, tmp_path, 'damaged')
+    entry, _ = frame_chunks(bag)[1]
+    flip(mcap_file(bag), [entry.offset + entry.length // 2])
+    with mcap_file(bag).open('rb') as stream, pytest.raises(CRCValidationError):
+        list(StreamReader(stream, validate_crcs=True).records)
     with mcap_file(simulated).open('rb') as stream:
         reader = make_reader(stream, validate_crcs=True)
         topics = [channel.topic for _, channel, _ in reader.iter_messages()]
@@ -116,11 +124,11 @@ def test_rosbags_still_reads_our_bags(simulated: Path) -> None:
     assert msgs.stamp_ns(image.header.stamp) == ours[5].stamp_ns
 
 
-def test_seal_refuses_an_unfinished_file(tmp_path: Path, simulated: Path) -> None:
+def test_sealing_refuses_an_unfinished_file(tmp_path: Path, simulated: Path) -> None:
     cut = tmp_path / 'cut.mcap'
     cut.write_bytes(mcap_file(simulated).read_bytes()[:100_000])
     with pytest.raises(McapIntegrityError, match='footer'):
-        seal_mcap(cut)
+        seal_summary(cut)
 
 
 # ---- reading damaged bags ----------------------------------------------------------------

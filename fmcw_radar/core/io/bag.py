@@ -12,8 +12,8 @@ its offered QoS profiles in ``metadata.yaml`` (format version 9), which ``ros2 b
 to choose its publishers' QoS (``/radar/config`` is transient-local with depth 1, so late
 subscribers still receive it).
 
-MCAP files are sealed on close (``core.io.mcap_integrity``): the CRC-32 of every chunk, of the
-data section and of the summary are written, so damage can be detected.
+MCAP files carry the CRC-32 of every chunk and of the summary (``core.io.mcap_integrity``), so
+damage can be detected.
 
 Reading (:class:`BagReader`, :func:`read_frames`) turns every storage, size and decoding problem
 into a :class:`BagError` that names the bag, the topic and the message index. MCAP bags are read
@@ -50,10 +50,10 @@ from fmcw_radar.core.config import ConfigError, RadarConfig
 from fmcw_radar.core.frame import FrameError, RadarFrame
 from fmcw_radar.core.io import messages
 from fmcw_radar.core.io.mcap_integrity import (
+    CrcMcapWriter,
     DamagedChunk,
     McapChunks,
     McapIntegrityError,
-    seal_mcap,
 )
 from fmcw_radar.core.io.mcap_salvage import scan_mcap
 from fmcw_radar.core.io.messages import MAX_MESSAGE_BYTES, MessageError
@@ -142,6 +142,12 @@ class BagDamageError(BagError):
 
 
 # ---- writing -------------------------------------------------------------------------------
+class _CrcWriter(Writer):
+    """The rosbags writer with MCAP chunk and summary CRCs (``core.io.mcap_integrity``)."""
+
+    STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: CrcMcapWriter}
+
+
 def staging_path(path: str | os.PathLike[str]) -> Path:
     """The staging folder where :class:`BagWriter` writes ``path`` until it is complete."""
     path = Path(path)
@@ -197,8 +203,8 @@ class BagWriter:
             raise BagError('exists and is not a finished bag; not overwriting it',
                            path=self.path)
         self.staging.mkdir(parents=True)
-        self._writer = Writer(self.staging / self.path.name, version=BAG_VERSION,
-                              storage_plugin=STORAGES[storage])
+        self._writer = _CrcWriter(self.staging / self.path.name, version=BAG_VERSION,
+                                  storage_plugin=STORAGES[storage])
         self._writer.open()
         self._connections: dict[str, Any] = {}
         self.counts: dict[str, int] = {}
@@ -291,8 +297,6 @@ class BagWriter:
         replaced = self.staging / _REPLACED
         try:
             self._writer.close()
-            for file in sorted((self.staging / self.path.name).glob('*.mcap')):
-                seal_mcap(file)  # CRCs, before anyone can see the bag
             if self.path.exists():  # overwrite (checked when opened): swap, then drop the old
                 os.replace(self.path, replaced)
             os.replace(self.staging / self.path.name, self.path)

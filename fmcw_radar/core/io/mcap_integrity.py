@@ -1,10 +1,10 @@
-"""Integrity of MCAP files: CRC-32s written after the fact, and damage found chunk by chunk.
+"""Integrity of MCAP files: chunk and summary CRC-32s written, damage found chunk by chunk.
 
 The MCAP format protects each Chunk with the CRC-32 of its uncompressed records, the data
 section with a CRC-32 in its DataEnd record, and the summary with one in the Footer; 0 means
 "not computed". The rosbags writer leaves all three at 0, so nothing could tell a damaged bag
-from a good one. :func:`seal_mcap` fills them in once the file is complete (``BagWriter`` calls
-it in its staging folder, before the bag is moved into place), in one pass over the file.
+from a good one. :class:`CrcMcapWriter` (the storage writer of ``BagWriter``'s MCAP bags)
+computes each chunk's CRC as the chunk is closed and the summary's on close.
 
 Reading (:class:`McapChunks`) follows the chunk index of the summary: each chunk is read, its
 CRC checked when it has one, decompressed and split into messages, merged in log-time order
@@ -30,15 +30,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO
 
-from rosbags.rosbag2.storage_mcap import DECOMPRESSORS
+from rosbags.rosbag2.storage_mcap import DECOMPRESSORS, McapWriter
 
-MCAP_MAGIC = b'\x89MCAP0\r\n'
-OP_CHANNEL = 0x04
-OP_MESSAGE = 0x05
-OP_CHUNK = 0x06
+from fmcw_radar.core.io.mcap_salvage import (
+    MCAP_MAGIC,
+    OP_CHANNEL,
+    OP_CHUNK,
+    OP_FOOTER,
+    OP_MESSAGE,
+)
+
 OP_CHUNK_INDEX = 0x08
-OP_DATA_END = 0x0F
-OP_FOOTER = 0x02
 
 #: Footer record (opcode, length, summary_start, summary_offset_start, summary_crc) + magic.
 _FOOTER_BYTES = 1 + 8 + 8 + 8 + 4 + len(MCAP_MAGIC)
@@ -49,8 +51,6 @@ _CHUNK_CRC_AT = 8 + 8 + 8
 MAX_CHUNK_BYTES = 1 << 28
 #: Largest summary section read (bytes).
 MAX_SUMMARY_BYTES = 1 << 28
-#: Block size of the sequential CRC pass.
-_BLOCK = 1 << 20
 
 _U16 = struct.Struct('<H')
 _U32 = struct.Struct('<I')
@@ -132,7 +132,7 @@ class DamagedChunk:
                 f'{self.end_ns * 1e-9:.6f} s: lost ' + (', '.join(parts) or 'no messages'))
 
 
-# ---- writing the CRCs ----------------------------------------------------------------------
+# ---- the CRCs --------------------------------------------------------------------------------
 def _read_footer(stream: BinaryIO, size: int) -> tuple[int, int, int]:
     """``(summary_start, summary_offset_start, summary_crc)``; checks both magics."""
     if size < 2 * len(MCAP_MAGIC) + _FOOTER_BYTES - len(MCAP_MAGIC):
@@ -210,81 +210,45 @@ def _decompress(compression: str, records: memoryview, uncompressed_size: int
     return raw
 
 
-def seal_mcap(path: str | os.PathLike[str]) -> int:
-    """Write the chunk, data-section and summary CRC-32s of a complete MCAP file, in place.
+class CrcMcapWriter(McapWriter):
+    """The rosbags MCAP writer, writing the CRC-32 of every chunk and of the summary.
 
-    Parameters
-    ----------
-    path : path
-        An MCAP file with its footer (e.g. just closed by the rosbags writer).
+    rosbags leaves both at 0. The chunk CRC is computed once per chunk (about 1 MiB), over the
+    records it holds, as the chunk is closed, and written into the header just written (no
+    second pass over the file); :meth:`close` then writes the summary CRC (:func:`seal_summary`).
+    The data-section CRC stays 0 (not computed, as the MCAP libraries do by default).
+    """
 
-    Returns
-    -------
-    int
-        Number of chunks sealed.
+    def close_chunk(self) -> None:
+        with self.chunk.bio.getbuffer() as records:
+            crc = zlib.crc32(records)
+        start = self.bio.tell()
+        super().close_chunk()
+        end = self.bio.tell()
+        self.bio.seek(start + _RECORD.size + _CHUNK_CRC_AT)
+        self.bio.write(_U32.pack(crc))
+        self.bio.seek(end)
+
+    def close(self, version: int, metadata: str) -> None:
+        super().close(version, metadata)
+        seal_summary(self.path)
+
+
+def seal_summary(path: str | os.PathLike[str]) -> None:
+    """Write the summary CRC-32 of a complete MCAP file into its footer, in place.
 
     Raises
     ------
     McapIntegrityError
-        Not a complete MCAP file, or a record that runs past the data section.
+        Not a complete MCAP file (no footer) or a summary over the size limit.
     """
-    path = Path(path)
-    chunks = 0
-    with path.open('r+b') as stream:
+    with Path(path).open('r+b') as stream:
         size = stream.seek(0, os.SEEK_END)
         summary_start, summary_offset_start, _ = _read_footer(stream, size)
         footer_start = size - _FOOTER_BYTES
-        data_end_limit = summary_start or footer_start
-        data_crc = zlib.crc32(MCAP_MAGIC)
-        position = len(MCAP_MAGIC)
-        stream.seek(position)
-        while True:
-            if position >= data_end_limit:
-                raise McapIntegrityError('no DataEnd record before the summary')
-            header = stream.read(_RECORD.size)
-            if len(header) < _RECORD.size:
-                raise McapIntegrityError(f'record at byte {position} cut short')
-            opcode, length = _RECORD.unpack(header)
-            end = position + _RECORD.size + length
-            if end > data_end_limit:
-                raise McapIntegrityError(f'record at byte {position} ({length} bytes) runs '
-                                         'past the data section')
-            if opcode == OP_DATA_END:
-                if length < 4:
-                    raise McapIntegrityError('DataEnd record too short')
-                stream.seek(position + _RECORD.size)
-                stream.write(_U32.pack(data_crc))
-                break
-            data_crc = zlib.crc32(header, data_crc)
-            if opcode == OP_CHUNK:
-                if length > MAX_CHUNK_BYTES:
-                    raise McapIntegrityError(f'chunk at byte {position} of {length} bytes '
-                                             f'exceeds {MAX_CHUNK_BYTES}')
-                body = bytearray(stream.read(length))
-                try:
-                    compression, uncompressed_size, records = _chunk_records(body)
-                    raw = _decompress(compression, records, uncompressed_size)
-                except _ChunkError as error:
-                    raise McapIntegrityError(f'chunk at byte {position}: {error}') from None
-                body[_CHUNK_CRC_AT:_CHUNK_CRC_AT + 4] = _U32.pack(zlib.crc32(raw))
-                stream.seek(position + _RECORD.size + _CHUNK_CRC_AT)
-                stream.write(body[_CHUNK_CRC_AT:_CHUNK_CRC_AT + 4])
-                stream.seek(end)
-                data_crc = zlib.crc32(body, data_crc)
-                chunks += 1
-            else:
-                left = length
-                while left:
-                    block = stream.read(min(left, _BLOCK))
-                    if not block:
-                        raise McapIntegrityError(f'record at byte {position} cut short')
-                    data_crc = zlib.crc32(block, data_crc)
-                    left -= len(block)
-            position = end
-        summary_crc = _summary_crc(stream, summary_start, summary_offset_start, footer_start)
+        crc = _summary_crc(stream, summary_start, summary_offset_start, footer_start)
         stream.seek(footer_start + 1 + 8 + 8 + 8)
-        stream.write(_U32.pack(summary_crc))
-    return chunks
+        stream.write(_U32.pack(crc))
 
 
 # ---- reading chunk by chunk ----------------------------------------------------------------
@@ -494,5 +458,5 @@ class McapChunks:
             yield item[0], order, 1, position, item
 
 
-__all__ = ['MAX_CHUNK_BYTES', 'ChunkEntry', 'DamagedChunk', 'McapChunks', 'McapIntegrityError',
-           'seal_mcap']
+__all__ = ['MAX_CHUNK_BYTES', 'ChunkEntry', 'CrcMcapWriter', 'DamagedChunk', 'McapChunks',
+           'McapIntegrityError', 'seal_summary']
