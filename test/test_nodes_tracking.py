@@ -182,3 +182,56 @@ def test_publishers_of_every_expected_track_exist_before_any_frame(graph) -> Non
     assert result.successful, result.reason
     wait_until(lambda: all(published(f'{namespace}/track_3/{name}') for name in names), 10.0,
                'the fourth track')
+
+
+def test_vibration_and_vital_signs_of_a_breathing_person(graph) -> None:
+    """Periodic motion on ``vibration`` and ``vital_signs`` (stamped, about once a second),
+    and the segment index in ``displacement.vector.y``."""
+    from geometry_msgs.msg import QuaternionStamped
+
+    from fmcw_radar.core.simulation import Vibration
+
+    config = load_radar_config('bgt24_24ghz')
+    person = Target(range_m=1.2, vibration=Vibration(amplitude_m=2e-3, frequency_hz=0.3),
+                    extra_vibrations=(Vibration(amplitude_m=0.3e-3, frequency_hz=1.45),))
+    scenario = Scenario(radar=config, duration_s=14.0, seed=8, noise=Noise(power_dbw=-20.0),
+                        targets=(person,))
+    simulator = Simulator(scenario, config)
+    frames = [simulator.frame(i) for i in range(simulator.num_frames)]
+    namespace = unique_namespace('vital')
+    node = start_node(graph, namespace, **{'tracking.initial_ranges_m': [1.2],
+                                           'tracking.periodic_window_s': 10.0})
+    vibration = graph.collect(Vector3Stamped, f'{namespace}/vibration', 100)
+    vital = graph.collect(QuaternionStamped, f'{namespace}/vital_signs', 100)
+    displacement = graph.collect(Vector3Stamped, f'{namespace}/displacement', 5000)
+    publish_paced(graph, node, namespace, config, frames)
+    # Half a window (5 s) in, then once a second: about 9 by 14 s.
+    wait_until(lambda: len(vibration) >= 7 and len(vital) >= 7, 10.0, 'periodic outputs')
+    got = vibration.snapshot()
+    stamps = np.array([stamp_to_ns(m.header.stamp) for m in got]) * 1e-9
+    assert np.all(np.diff(stamps) > 0) and np.max(np.diff(stamps)) <= 1.0 + 0.26
+    last = got[-1].vector
+    assert last.x == pytest.approx(0.3, rel=0.01)                    # dominant frequency, Hz
+    assert last.y == pytest.approx(4e-3, rel=0.15)                   # peak-to-peak, m
+    assert 0.5e-3 < last.z < 2e-3                                    # RMS, m
+    signs = vital.snapshot()[-1].quaternion
+    assert signs.x == pytest.approx(0.3, abs=1 / 60) and signs.y > 0.5   # breathing Hz
+    assert signs.z == pytest.approx(1.45, abs=3 / 60) and signs.w > 0.5   # heart Hz
+    assert {m.vector.y for m in displacement.snapshot()} == {0.0}        # one segment
+    values = status_values(node.diagnostics.status())
+    assert float(values['track_0.breathing_rate_hz']) == pytest.approx(0.3, abs=1 / 60)
+
+
+def test_diagnostics_count_invalid_frames_per_test(graph) -> None:
+    config = load_radar_config('bgt24_24ghz')
+    still = Scenario(radar=config, duration_s=3.0, seed=9, noise=Noise(power_dbw=-20.0),
+                     targets=(Target(range_m=1.5),))
+    simulator = Simulator(still, config)
+    frames = [simulator.frame(i) for i in range(simulator.num_frames)]
+    namespace = unique_namespace('reasons')
+    node = start_node(graph, namespace, **{'tracking.initial_ranges_m': [1.5]})
+    publish_paced(graph, node, namespace, config, frames)
+    values = status_values(node.diagnostics.status())
+    assert int(values['track_0.invalid_frames']) == len(frames)
+    reasons = values['track_0.invalid_reasons']
+    assert f'{len(frames)} x ' in reasons and '(min ' in reasons and 'median' in reasons

@@ -95,3 +95,52 @@ def test_overwrite_replaces_output(vibration_bag: Path, tmp_path: Path) -> None:
     assert main(['process', str(vibration_bag), '--out', str(out), '--storage', 'sqlite3']) == 0
     assert main(['process', str(vibration_bag), '--out', str(out), '--overwrite']) == 0
     assert list(out.glob('*.mcap')) and not list(out.glob('*.db3'))
+
+
+def test_motion_plot_leaves_gaps_and_tells_segments_apart(tmp_path: Path) -> None:
+    """Invalid stretches (NaN) and lost frames are gaps, never a straight line; each segment
+    is its own line."""
+    import matplotlib.pyplot as plt
+
+    # Bursts of 8 samples every 77 ms (the Infineon timing), 3 frames lost after 1 s, an
+    # invalid stretch (NaN) at 2-2.5 s, and a second segment from 3 s on.
+    frames = np.arange(60) * 0.077
+    frames = frames[(frames < 1.0) | (frames > 1.25)]
+    times = (frames[:, None] + np.arange(8) * 6e-4).ravel()
+    values = np.sin(times)
+    values[(times > 2.0) & (times < 2.5)] = np.nan
+    segment = (times >= 3.0).astype(int)
+    broken_t, broken_v = plots.broken_at_gaps(times, values)
+    # One NaN where the frames were lost; frame gaps themselves stay joined.
+    inserted = np.flatnonzero(np.isnan(broken_t))
+    assert inserted.size == 1 and 1.0 < broken_t[inserted[0] + 1] < 1.4
+    figure, axis = plt.subplots()
+    plots._plot_segments(axis, times, values, segment, 'track 0')
+    lines = axis.get_lines()
+    assert [line.get_label() for line in lines] == ['track 0, segment 0', 'track 0, segment 1']
+    assert lines[0].get_color() == lines[1].get_color()
+    assert lines[0].get_linestyle() != lines[1].get_linestyle()
+    first = np.asarray(lines[0].get_ydata(), dtype=float)
+    assert np.isnan(first).sum() >= 2          # the lost frames and the invalid stretch
+    assert np.all(np.asarray(lines[1].get_xdata(), dtype=float)[
+        np.isfinite(lines[1].get_ydata())] >= 3.0)
+    plt.close(figure)
+    series = plots.MotionSeries(times, values * 1e-3, values * 1e-3, segment=segment)
+    assert is_png(plots.plot_motion([series], tmp_path / 'motion.png'))
+
+
+def test_periodic_picture(tmp_path: Path) -> None:
+    from fmcw_radar.core.tracking.periodic import estimate_periodic
+
+    rate = 50.0
+    t = np.arange(0.0, 20.0, 1 / rate)
+    estimate = estimate_periodic(2e-3 * np.sin(2 * np.pi * 0.3 * t)
+                                 + 0.3e-3 * np.sin(2 * np.pi * 1.2 * t), rate)
+    history = np.array([[10.0, 0.3, 0.3, 1.2], [11.0, 0.3, 0.3, np.nan]])
+    path = plots.plot_periodic(estimate.frequencies_hz, estimate.spectrum_m,
+                               tmp_path / 'periodic.png',
+                               dominant_hz=estimate.dominant_frequency_hz,
+                               breathing_hz=estimate.breathing_rate_hz,
+                               heart_hz=estimate.heart_rate_hz, history=history,
+                               window_s=estimate.window_s)
+    assert is_png(path)

@@ -178,3 +178,42 @@ def test_tracking_pictures(tracking_run: tuple[Path, Path, Path]) -> None:
     for name in ('etbf_trajectory.png', 'motion.png'):
         assert (plots / name).stat().st_size > 10_000, name
     assert not (plots / 'point_cloud.png').exists()  # one channel: no imaging
+
+
+@pytest.fixture(scope='module')
+def vital_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, str]:
+    folder = tmp_path_factory.mktemp('vital')
+    raw = folder / 'raw'
+    assert main(['simulate', 'vital_signs_24ghz', '--out', str(raw), '--quiet']) == 0
+    from contextlib import redirect_stdout
+    from io import StringIO
+    printed = StringIO()
+    with redirect_stdout(printed):
+        assert main(['process', str(raw), '--out', str(folder / 'out'), '--track',
+                     '--plot', str(folder / 'plots')]) == 0
+    return folder / 'out', folder / 'plots', printed.getvalue()
+
+
+def test_process_writes_vibration_and_vital_signs(vital_run: tuple[Path, Path, str]) -> None:
+    out, plots, printed = vital_run
+    with BagReader(out) as reader:
+        assert reader.topics['/radar/vibration'] == 'geometry_msgs/msg/Vector3Stamped'
+        assert reader.topics['/radar/vital_signs'] == 'geometry_msgs/msg/QuaternionStamped'
+        vibration = [m for _, _, _, m in reader.messages(['/radar/vibration'])]
+        vital = [m for _, _, _, m in reader.messages(['/radar/vital_signs'])]
+        segments = {m.vector.y for _, _, _, m in reader.messages(['/radar/displacement'])}
+    # Half a window (10 s) after the first valid sample (3 s acquisition), then every second.
+    assert len(vibration) >= 15 and len(vital) >= 10
+    stamps = np.array([msgs.stamp_ns(m.header.stamp) for m in vibration]) * 1e-9
+    assert np.all(np.diff(stamps) > 0) and np.max(np.diff(stamps)) <= 1.3
+    last = vibration[-1].vector
+    assert last.x == pytest.approx(0.25, rel=0.01)
+    # Breathing 4 mm peak to peak plus the heartbeat's 0.6 mm; RMS of both sinusoids.
+    assert 4.0e-3 < last.y < 4.7e-3
+    assert last.z == pytest.approx(np.hypot(2e-3, 0.3e-3) / np.sqrt(2), rel=0.05)
+    signs = vital[-1].quaternion
+    assert abs(signs.x - 0.25) * 60 < 1 and signs.y > 0.5
+    assert abs(signs.z - 1.15) * 60 < 3 and signs.w > 0.5
+    assert segments == {0.0}
+    assert (plots / 'periodic.png').stat().st_size > 10_000
+    assert 'breathing 15.0 /min' in printed and 'heart 69.0 /min' in printed

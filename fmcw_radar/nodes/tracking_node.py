@@ -5,9 +5,22 @@ Topics (relative)::
     frames                 sensor_msgs/Image               in   sensor-data QoS (REP 2003)
     config                 std_msgs/String (YAML)          in   reliable, transient local, 1
     displacement           geometry_msgs/Vector3Stamped    out  vector.x: displacement (m)
+                                                                vector.y: segment index
     velocity               geometry_msgs/TwistStamped      out  twist.linear.x: radial m/s
     target_range           geometry_msgs/PointStamped      out  point.x: absolute range (m)
-    track_<k>/displacement, track_<k>/velocity, track_<k>/target_range   (track k >= 1)
+    vibration              geometry_msgs/Vector3Stamped    out  x: dominant frequency (Hz),
+                                                                y: peak-to-peak (m), z: RMS (m)
+    vital_signs            geometry_msgs/QuaternionStamped out  x: breathing rate (Hz),
+                                                                y: its confidence (0..1),
+                                                                z: heart rate (Hz, NaN when not
+                                                                confident), w: its confidence
+    track_<k>/displacement, track_<k>/velocity, ..., track_<k>/vital_signs   (track k >= 1)
+
+``vibration`` and ``vital_signs`` are the periodic motion over the last
+``tracking.periodic_window_s`` (``core/tracking/periodic.py``), published every
+``tracking.periodic_update_s`` once half a window of one segment is in, stamped at the window's
+last sample; ``vital_signs`` only while the breathing rate is confident
+(``tracking.vital_min_confidence``).
 
 The publishers of every track the parameters ask for (``len(tracking.initial_ranges_m)``
 tracks, else ``tracking.max_tracks``; at most 16) exist from start-up, so ``ros2 topic echo``
@@ -30,15 +43,17 @@ import copy
 import dataclasses
 import math
 import threading
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import PointStamped, TwistStamped, Vector3Stamped
+from geometry_msgs.msg import PointStamped, QuaternionStamped, TwistStamped, Vector3Stamped
 from rclpy.publisher import Publisher
 
 from fmcw_radar.core.config import RadarConfig
 from fmcw_radar.core.frame import RadarFrame
 from fmcw_radar.core.tracking import Tracker, TrackingParams, TrackOutput
+from fmcw_radar.core.tracking.periodic import PeriodicEstimate, PeriodicTracks, vital_signs
 from fmcw_radar.core.tracking.reasons import InvalidReason, ReasonTally
 from fmcw_radar.nodes.diagnostics import WARN
 from fmcw_radar.nodes.frame_input import FrameConsumerNode, run_node
@@ -86,6 +101,8 @@ class TrackingNode(FrameConsumerNode[Tracker]):
             self, 'max_output_rate_hz', 0.0,
             'most output samples per second and track (0: every sample)', low=0.0)
         self._track_publishers_by_index: dict[int, tuple[Publisher, Publisher, Publisher]] = {}
+        self._periodic_publishers_by_index: dict[int, tuple[Publisher, Publisher]] = {}
+        self._periodic: tuple[Tracker, PeriodicTracks] | None = None
         self._track_publisher_depth: dict[int, int] = {}
         # Publishers are made by the worker (publishing) and by parameter updates.
         self._publishers_lock = threading.Lock()
@@ -111,6 +128,28 @@ class TrackingNode(FrameConsumerNode[Tracker]):
         tracks = len(params.initial_ranges_m) or params.max_tracks
         for index in range(min(tracks, MAX_TRACKS)):
             self._track_publishers(index, 0)
+            self._periodic_publishers(index)
+
+    def _periodic_publishers(self, index: int) -> tuple[Publisher, Publisher]:
+        """``vibration`` and ``vital_signs`` of track ``index`` (about one message a second)."""
+        with self._publishers_lock:
+            if index not in self._periodic_publishers_by_index:
+                self._periodic_publishers_by_index[index] = (
+                    self.create_publisher(Vector3Stamped, track_topic(index, 'vibration'),
+                                          self.qos.publisher),
+                    self.create_publisher(QuaternionStamped, track_topic(index, 'vital_signs'),
+                                          self.qos.publisher))
+            return self._periodic_publishers_by_index[index]
+
+    def _periodic_tracks_params(self) -> TrackingParams:
+        return self._periodic[1].params if self._periodic is not None else self.params.value
+
+    def _periodic_tracks(self, processor: Tracker) -> PeriodicTracks:
+        """The periodic-motion estimators of ``processor`` (new ones for a new tracker)."""
+        if self._periodic is None or self._periodic[0] is not processor:
+            self._periodic = (processor, PeriodicTracks(processor.params,
+                                                        processor.channels[0]))
+        return self._periodic[1]
 
     def _track_publishers(self, index: int, samples_per_frame: int
                           ) -> tuple[Publisher, Publisher, Publisher]:
@@ -165,6 +204,9 @@ class TrackingNode(FrameConsumerNode[Tracker]):
                 self._count_reason(track, output)
                 continue
             published += self._publish(track, frame, frame_id, output)
+        for track, estimate in self._periodic_tracks(processor).add(outputs).items():
+            if track < MAX_TRACKS:
+                published += self._publish_periodic(track, frame, frame_id, estimate)
         if problems:
             self.diagnostics.set_condition('tracks', WARN, '; '.join(problems))
         else:
@@ -182,9 +224,12 @@ class TrackingNode(FrameConsumerNode[Tracker]):
         chosen = self._selected(track, stamps)
         publishers = self._track_publishers(track, stamps.size)
         # The mean velocity describes the centre of its window, and is stamped there.
-        series = (
+        def set_displacement(message: Any, value: float) -> None:
+            _set_displacement(message, value, output.segment)
+
+        series: tuple[tuple[np.ndarray, np.ndarray, Any, Callable[[Any, float], None]], ...] = (
             (np.asarray(output.displacement_m, dtype=np.float64), stamps,
-             Vector3Stamped, _set_displacement),
+             Vector3Stamped, set_displacement),
             (np.asarray(output.velocity_mps, dtype=np.float64),
              sample_stamps_ns(frame, output.velocity_times_s), TwistStamped, _set_velocity),
             (np.asarray(output.range_m, dtype=np.float64), stamps, PointStamped, _set_range),
@@ -204,6 +249,30 @@ class TrackingNode(FrameConsumerNode[Tracker]):
                 publisher.publish(message)
             published += keep.size
         return published
+
+    def _publish_periodic(self, track: int, frame: RadarFrame, frame_id: str,
+                          estimate: PeriodicEstimate) -> int:
+        """``vibration`` always, ``vital_signs`` when the breathing rate is confident."""
+        vibration, vital = self._periodic_publishers(track)
+        stamp = int(sample_stamps_ns(frame, np.array([estimate.time_s]))[0])
+        message = Vector3Stamped(header=header(stamp, frame_id))
+        message.vector.x = float(estimate.dominant_frequency_hz)
+        message.vector.y = float(estimate.peak_to_peak_m)
+        message.vector.z = float(estimate.rms_m)
+        vibration.publish(message)
+        prefix = f'track_{track}'
+        self.diagnostics.set_value(f'{prefix}.dominant_frequency_hz',
+                                   float(estimate.dominant_frequency_hz))
+        self.diagnostics.set_value(f'{prefix}.peak_to_peak_m', float(estimate.peak_to_peak_m))
+        rates = vital_signs(estimate, self._periodic_tracks_params().vital_min_confidence)
+        if rates is None:
+            return 1
+        signs = QuaternionStamped(header=header(stamp, frame_id))
+        signs.quaternion.x, signs.quaternion.y, signs.quaternion.z, signs.quaternion.w = rates
+        vital.publish(signs)
+        self.diagnostics.set_value(f'{prefix}.breathing_rate_hz', rates[0])
+        self.diagnostics.set_value(f'{prefix}.heart_rate_hz', rates[2])
+        return 2
 
     def _count_reason(self, track: int, output: TrackOutput) -> None:
         tally = self._reasons.setdefault(track, ReasonTally())
@@ -230,8 +299,9 @@ class TrackingNode(FrameConsumerNode[Tracker]):
             self.diagnostics.set_value(f'{prefix}.range_m', float(ranges[-1]))
 
 
-def _set_displacement(message: Vector3Stamped, value: float) -> None:
+def _set_displacement(message: Vector3Stamped, value: float, segment: int = 0) -> None:
     message.vector.x = value
+    message.vector.y = float(segment)
 
 
 def _set_velocity(message: TwistStamped, value: float) -> None:

@@ -22,6 +22,7 @@ from fmcw_radar.core.io import TOPIC_TRUTH_CHIRP_RANGES, TOPIC_TRUTH_TARGETS
 from fmcw_radar.core.io import messages as msgs
 from fmcw_radar.core.io.truth import TOPIC_TRUTH_CHIRP_VELOCITIES
 from fmcw_radar.core.offline import plots
+from fmcw_radar.core.tracking.periodic import PeriodicEstimate, vital_signs
 
 if TYPE_CHECKING:  # imaging and tracking are imported by the runs that use them
     from fmcw_radar.core.imaging import ImagingPipeline
@@ -32,26 +33,30 @@ if TYPE_CHECKING:  # imaging and tracking are imported by the runs that use them
 
 #: Most points kept for the accumulated point-cloud picture.
 MAX_PLOT_POINTS = 200_000
+#: Most periodic-motion estimates kept per track for the rates picture (an hour at 1 Hz).
+MAX_PERIODIC_ESTIMATES = 3600
 #: Most I/Q samples kept for the ETBF trajectory picture.
 MAX_TRAJECTORY_SAMPLES = 20_000
 
 
 @dataclasses.dataclass
 class TrackSeries:
-    """Valid samples of one track, in time order (lists of per-frame arrays)."""
+    """Samples of one track, in time order (lists of per-frame arrays); NaN where the track
+    was invalid, so that the pictures show those stretches as gaps."""
 
     times_s: list[np.ndarray] = dataclasses.field(default_factory=list)
     displacement_m: list[np.ndarray] = dataclasses.field(default_factory=list)
     velocity_mps: list[np.ndarray] = dataclasses.field(default_factory=list)
     velocity_times_s: list[np.ndarray] = dataclasses.field(default_factory=list)
     range_m: list[np.ndarray] = dataclasses.field(default_factory=list)
+    segment: list[np.ndarray] = dataclasses.field(default_factory=list)
 
     def arrays(self) -> tuple[np.ndarray, ...]:
-        """times, displacement, velocity, velocity times, range: each shape (T,)."""
+        """times, displacement, velocity, velocity times, range, segment: each (T,)."""
         def join(parts: list[np.ndarray]) -> np.ndarray:
             return np.concatenate(parts) if parts else np.zeros(0)
         return (join(self.times_s), join(self.displacement_m), join(self.velocity_mps),
-                join(self.velocity_times_s), join(self.range_m))
+                join(self.velocity_times_s), join(self.range_m), join(self.segment))
 
 
 class PlotCollector:
@@ -77,6 +82,9 @@ class PlotCollector:
         self.ellipse: Ellipse | None = None
         self.velocity_window_s: float | None = None
         self.start_s: float | None = None
+        self.periodic: dict[int, PeriodicEstimate] = {}  # latest estimate per track
+        self.periodic_history: dict[int, list[tuple[float, float, float, float]]] = {}
+        self.min_confidence = 0.5
         self.truth_targets: dict[int, np.ndarray] = {}
         self.truth_chirp_ranges: list[tuple[int, np.ndarray]] = []
         self.truth_chirp_velocities: list[tuple[int, np.ndarray]] = []
@@ -124,14 +132,17 @@ class PlotCollector:
             self.start_s = frame.stamp_ns * 1e-9
         self.velocity_window_s = tracker.params.velocity_window_s
         for output in outputs:
-            if not output.valid or int(output.channel) != tracker.channels[0]:
+            if int(output.channel) != tracker.channels[0]:
                 continue
+            if not output.valid and int(output.track_id) not in self.tracks:
+                continue                      # nothing to draw before the first valid sample
             series = self.tracks.setdefault(int(output.track_id), TrackSeries())
             series.times_s.append(np.asarray(output.times_s, dtype=float))
             series.displacement_m.append(np.asarray(output.displacement_m, dtype=float))
             series.velocity_mps.append(np.asarray(output.velocity_mps, dtype=float))
             series.velocity_times_s.append(np.asarray(output.velocity_times_s, dtype=float))
             series.range_m.append(np.asarray(output.range_m, dtype=float))
+            series.segment.append(np.full(np.size(output.times_s), int(output.segment)))
         iq, ellipse = trajectory_of(outputs, tracker)
         if iq is not None and self.trajectory_count < MAX_TRAJECTORY_SAMPLES:
             keep = iq[:MAX_TRAJECTORY_SAMPLES - self.trajectory_count]
@@ -139,6 +150,19 @@ class PlotCollector:
             self.trajectory_count += keep.size
         if ellipse is not None:
             self.ellipse = ellipse
+
+    def add_periodic(self, track_id: int, estimate: PeriodicEstimate,
+                     min_confidence: float = 0.5) -> None:
+        """Keep a track's latest periodic-motion estimate and its rates (bounded history)."""
+        self.min_confidence = min_confidence
+        self.periodic[track_id] = estimate
+        rates = vital_signs(estimate, min_confidence)
+        breathing, heart = (rates[0], rates[2]) if rates is not None else (np.nan, np.nan)
+        history = self.periodic_history.setdefault(track_id, [])
+        if len(history) < MAX_PERIODIC_ESTIMATES:
+            start = self.start_s or 0.0
+            history.append((estimate.time_s - start, estimate.dominant_frequency_hz,
+                            breathing, heart))
 
     # ---- the pictures -------------------------------------------------------------------
     def truth_xyz(self, index: int) -> np.ndarray | None:
@@ -221,19 +245,32 @@ class PlotCollector:
             series = []
             truth = None
             for track_id in sorted(self.tracks):
-                times, displacement, velocity, velocity_times, ranges = \
+                times, displacement, velocity, velocity_times, ranges, segments = \
                     self.tracks[track_id].arrays()
-                if not times.size:
+                valid = np.isfinite(displacement)
+                if not np.any(valid):
                     continue
                 series.append(plots.MotionSeries(
                     times - self.start_s, displacement, velocity, f'track {track_id}',
-                    velocity_times_s=velocity_times - self.start_s))
+                    velocity_times_s=velocity_times - self.start_s, segment=segments))
                 if truth is None:
-                    truth = self.truth_motion(float(ranges[0]), float(times[0]),
-                                              float(displacement[0]))
+                    first = int(np.flatnonzero(valid)[0])
+                    truth = self.truth_motion(float(ranges[first]), float(times[first]),
+                                              float(displacement[first]))
             if series:
                 written.append(plots.plot_motion(series, directory / 'motion.png',
                                                  truth=truth))
+        for track_id in sorted(self.periodic):
+            estimate = self.periodic[track_id]
+            rates = vital_signs(estimate, self.min_confidence)
+            name = 'periodic.png' if track_id == 0 else f'periodic_track_{track_id}.png'
+            written.append(plots.plot_periodic(
+                estimate.frequencies_hz, estimate.spectrum_m, directory / name,
+                dominant_hz=estimate.dominant_frequency_hz,
+                breathing_hz=rates[0] if rates else None,
+                heart_hz=rates[2] if rates else None,
+                history=np.asarray(self.periodic_history.get(track_id, [])),
+                window_s=estimate.window_s, title=f'Periodic motion of track {track_id}'))
         return written
 
 

@@ -92,6 +92,8 @@ class TrackSeries:
         stamps (NaN where no range message has that stamp).
     velocity_times_s, velocity_mps : ndarray, shape (V,)
         Stamps of the velocity messages (the centre of each velocity window) and values (m/s).
+    segment : ndarray of int, shape (T,)
+        Continuity segment of each displacement (``vector.y``); each restarts at 0.
     """
 
     times_s: np.ndarray
@@ -99,6 +101,7 @@ class TrackSeries:
     velocity_times_s: np.ndarray
     velocity_mps: np.ndarray
     range_m: np.ndarray
+    segment: np.ndarray | None = None
 
 
 def _series(values: dict[int, float]) -> tuple[np.ndarray, np.ndarray]:
@@ -120,12 +123,14 @@ def read_tracks(path: str | os.PathLike[str]) -> dict[int, TrackSeries]:
             if topics['displacement'] not in reader.topics:
                 continue
             values: dict[str, dict[int, float]] = {name: {} for name in topics}
+            segment_of: dict[int, float] = {}
             names = {topic: name for name, topic in topics.items()}
             present = [topic for topic in topics.values() if topic in reader.topics]
             for topic, index, _log, message in reader.messages(present):
                 name = names[topic]
                 if isinstance(message, Vector3Stamped) and name == 'displacement':
                     value, header = message.vector.x, message.header
+                    segment_of[msgs.stamp_ns(header.stamp)] = float(message.vector.y)
                 elif isinstance(message, TwistStamped) and name == 'velocity':
                     value, header = message.twist.linear.x, message.header
                 elif isinstance(message, PointStamped) and name == 'target_range':
@@ -135,6 +140,7 @@ def read_tracks(path: str | os.PathLike[str]) -> dict[int, TrackSeries]:
                                    path=reader.path, topic=topic, index=index)
                 values[name][msgs.stamp_ns(header.stamp)] = float(value)
             stamps, displacement = _series(values['displacement'])
+            _, segments = _series(segment_of)
             velocity_stamps, velocity = _series(values['velocity'])
             range_stamps, ranges = _series(values['target_range'])
             # Range on the displacement stamps (the same chirps; NaN where one is missing).
@@ -144,7 +150,7 @@ def read_tracks(path: str | os.PathLike[str]) -> dict[int, TrackSeries]:
                 hit = range_stamps[where] == stamps
                 aligned[hit] = ranges[where[hit]]
             tracks[track_id] = TrackSeries(stamps * 1e-9, displacement, velocity_stamps * 1e-9,
-                                           velocity, aligned)
+                                           velocity, aligned, segments.astype(int))
     return tracks
 
 

@@ -13,7 +13,10 @@ or a ROS graph. The figures follow the two papers:
 - :func:`plot_etbf_trajectory`: the I/Q trajectory of the tracked bin with its fitted ellipse
   (motion paper Fig 6-7);
 - :func:`plot_motion`: displacement and velocity over time, with the truth and the error when
-  known (motion paper Fig 8-10).
+  known (motion paper Fig 8-10); invalid stretches and lost frames are gaps (no line is drawn
+  across them) and each continuity segment has its own line style;
+- :func:`plot_periodic`: the periodic-motion spectrum of a track's last window with its
+  dominant frequency, breathing and heart rates, and the rates over time.
 """
 
 from __future__ import annotations
@@ -73,6 +76,8 @@ class MotionSeries:
     velocity_times_s : ndarray, shape (T,), optional
         Times the velocities describe when they differ from ``times_s`` (a window mean
         describes the window's centre); ``None``: ``times_s``.
+    segment : ndarray of int, shape (T,), optional
+        Continuity segment of each sample (each restarts its displacement); ``None``: one.
     """
 
     times_s: np.ndarray
@@ -80,6 +85,12 @@ class MotionSeries:
     velocity_mps: np.ndarray
     label: str = 'measured'
     velocity_times_s: np.ndarray | None = None
+    segment: np.ndarray | None = None
+
+    @property
+    def segments(self) -> np.ndarray:
+        return np.zeros(self.times_s.size, dtype=int) if self.segment is None else \
+            np.asarray(self.segment, dtype=int)
 
     @property
     def velocity_times(self) -> np.ndarray:
@@ -359,10 +370,64 @@ def plot_etbf_trajectory(iq: np.ndarray, path: str | os.PathLike[str], *,
     return _save(figure, path)
 
 
+def broken_at_gaps(times: np.ndarray, values: np.ndarray, factor: float = 3.0
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """``times, values`` with a NaN inserted wherever consecutive samples are more than
+    ``factor`` times the typical frame gap apart (lost frames), so no line is drawn across.
+
+    The typical gap is the median of the gaps longer than the median chirp spacing (the gaps
+    between frames), or the median spacing when the sampling is uniform.
+    """
+    times = np.asarray(times, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if times.size < 3:
+        return times, values
+    steps = np.diff(times)
+    typical = float(np.median(steps))
+    between = steps[steps > 1.5 * typical]
+    frame_gap = float(np.median(between)) if between.size else typical
+    cut = np.flatnonzero(steps > factor * max(frame_gap, typical)) + 1
+    return np.insert(times, cut, np.nan), np.insert(values, cut, np.nan)
+
+
+_SEGMENT_STYLES = ('-', '--', '-.', ':')
+
+
+def _plot_segments(axis: plt.Axes, times: np.ndarray, values: np.ndarray,
+                   segments: np.ndarray, label: str, color: str | None = None) -> None:
+    """One line per segment (its own style, the track's colour), broken at gaps."""
+    unique = np.unique(segments)
+    if color is None:
+        color = plt.rcParams['axes.prop_cycle'].by_key()['color'][0]
+    for number, segment in enumerate(unique):
+        mine = segments == segment
+        t, v = broken_at_gaps(times[mine], values[mine])
+        name = label if unique.size == 1 else f'{label}, segment {int(segment)}'
+        axis.plot(t, v, lw=1.2, ls=_SEGMENT_STYLES[number % len(_SEGMENT_STYLES)],
+                  color=color, label=name)
+
+
+def _segment_error(first: MotionSeries, truth: MotionSeries) -> np.ndarray:
+    """Displacement error against the truth, each segment compared from its own first sample
+    (a new segment restarts at 0; the first is aligned as the truth was)."""
+    true = np.interp(first.times_s, truth.times_s, truth.displacement_m)
+    error = first.displacement_m - true
+    segments = first.segments
+    for segment in np.unique(segments)[1:]:
+        mine = np.flatnonzero(segments == segment)
+        start = mine[np.isfinite(error[mine])]
+        if start.size:
+            error[mine] -= error[start[0]]
+    return error
+
+
 def plot_motion(series: Sequence[MotionSeries], path: str | os.PathLike[str], *,
                 truth: MotionSeries | None = None, title: str = 'Displacement and velocity'
                 ) -> Path:
     """Displacement and velocity over time, with the truth and the errors when given.
+
+    Invalid stretches (NaN samples) and lost frames are drawn as gaps, never bridged by a
+    line; each continuity segment of a track is a separate line (own style, same colour).
 
     Parameters
     ----------
@@ -376,21 +441,26 @@ def plot_motion(series: Sequence[MotionSeries], path: str | os.PathLike[str], *,
     if truth is not None:
         axes[0].plot(truth.times_s, truth.displacement_m * 1e3, 'k--', lw=1.0, label='truth')
         axes[1].plot(truth.times_s, truth.velocity_mps * 1e3, 'k--', lw=1.0, label='truth')
-    for track in series:
-        axes[0].plot(track.times_s, track.displacement_m * 1e3, lw=1.2, label=track.label)
-        axes[1].plot(track.velocity_times, track.velocity_mps * 1e3, lw=1.2, label=track.label)
+    colors = plt.rcParams['axes.prop_cycle'].by_key()['color']
+    for number, track in enumerate(series):
+        color = colors[number % len(colors)]
+        _plot_segments(axes[0], track.times_s, track.displacement_m * 1e3, track.segments,
+                       track.label, color)
+        _plot_segments(axes[1], track.velocity_times, track.velocity_mps * 1e3,
+                       track.segments, track.label, color)
     axes[0].set_ylabel('displacement (mm)')
     axes[1].set_ylabel('velocity (mm/s)')
     if truth is not None and series:  # the third row
         first = series[0]
-        true_displacement = np.interp(first.times_s, truth.times_s, truth.displacement_m)
         true_velocity = np.interp(first.velocity_times, truth.times_s, truth.velocity_mps)
-        displacement_error = (first.displacement_m - true_displacement) * 1e3
+        displacement_error = _segment_error(first, truth) * 1e3
         velocity_error = (first.velocity_mps - true_velocity) * 1e3
-        axes[2].plot(first.times_s, displacement_error, lw=1.0, label='displacement (mm)')
-        axes[2].plot(first.velocity_times, velocity_error, lw=1.0, alpha=0.8,
-                     label='velocity (mm/s)')
-        worst_d = np.nanmax(np.abs(displacement_error)) if displacement_error.size else np.nan
+        axes[2].plot(*broken_at_gaps(first.times_s, displacement_error), lw=1.0,
+                     label='displacement (mm)')
+        axes[2].plot(*broken_at_gaps(first.velocity_times, velocity_error), lw=1.0,
+                     alpha=0.8, label='velocity (mm/s)')
+        worst_d = np.nanmax(np.abs(displacement_error)) \
+            if np.any(np.isfinite(displacement_error)) else np.nan
         worst_v = np.nanmax(np.abs(velocity_error)) if np.any(np.isfinite(velocity_error)) \
             else np.nan
         axes[2].set_ylabel('error')
@@ -401,6 +471,66 @@ def plot_motion(series: Sequence[MotionSeries], path: str | os.PathLike[str], *,
         axis.grid(True, alpha=0.3)
         if axis.get_legend_handles_labels()[0]:
             axis.legend(loc='best', fontsize=8)
+    figure.suptitle(title)
+    figure.tight_layout()
+    return _save(figure, path)
+
+
+def plot_periodic(frequencies_hz: np.ndarray, spectrum_m: np.ndarray,
+                  path: str | os.PathLike[str], *, dominant_hz: float,
+                  breathing_hz: float | None = None, heart_hz: float | None = None,
+                  history: np.ndarray | None = None, window_s: float | None = None,
+                  title: str = 'Periodic motion') -> Path:
+    """Spectrum of the last periodic-motion window and, when given, the rates over time.
+
+    Parameters
+    ----------
+    frequencies_hz, spectrum_m : ndarray, shape (F,)
+        Amplitude spectrum of the detrended displacement (m).
+    dominant_hz : float
+        Dominant frequency, marked.
+    breathing_hz, heart_hz : float, optional
+        Confident breathing and heart rates (Hz), marked; their bands are shaded.
+    history : ndarray, shape (E, 4), optional
+        Per estimate: time (s), dominant frequency, breathing rate, heart rate (Hz; NaN when
+        not confident).
+    window_s : float, optional
+        Length of the window (for the title).
+    """
+    from fmcw_radar.core.tracking.periodic import BREATHING_BAND_HZ, HEART_BAND_HZ
+
+    rows = 2 if history is not None and len(history) else 1
+    figure, axes = plt.subplots(rows, 1, figsize=(9, 3.4 * rows + 0.4), squeeze=False)
+    axis = axes[0, 0]
+    frequencies = np.asarray(frequencies_hz, dtype=float)
+    spectrum = np.asarray(spectrum_m, dtype=float)
+    shown = frequencies <= max(5.0, 1.5 * dominant_hz) if np.isfinite(dominant_hz) else \
+        frequencies <= 5.0
+    axis.semilogy(frequencies[shown], np.maximum(spectrum[shown], 1e-12) * 1e3, lw=1.0,
+                  label='amplitude spectrum')
+    axis.axvspan(*BREATHING_BAND_HZ, color='tab:blue', alpha=0.08, label='breathing band')
+    axis.axvspan(*HEART_BAND_HZ, color='tab:red', alpha=0.06, label='heart band')
+    marks = [('dominant', dominant_hz, 'k'), ('breathing', breathing_hz, 'tab:blue'),
+             ('heart', heart_hz, 'tab:red')]
+    for name, value, color in marks:
+        if value is not None and np.isfinite(value):
+            axis.axvline(value, color=color, ls='--', lw=1.0,
+                         label=f'{name} {value:.3f} Hz ({value * 60:.1f} /min)')
+    axis.set_xlabel('frequency (Hz)')
+    axis.set_ylabel('amplitude (mm)')
+    axis.grid(True, which='both', alpha=0.3)
+    axis.legend(loc='upper right', fontsize=8)
+    window = f', last {window_s:.1f} s' if window_s else ''
+    axis.set_title(f'spectrum of the detrended displacement{window}', fontsize=9)
+    if rows == 2:
+        rates = np.asarray(history, dtype=float)
+        lower = axes[1, 0]
+        for column, name in ((1, 'dominant'), (2, 'breathing'), (3, 'heart')):
+            lower.plot(rates[:, 0], rates[:, column] * 60, marker='.', lw=1.0, label=name)
+        lower.set_xlabel('time (s)')
+        lower.set_ylabel('rate (per minute)')
+        lower.grid(True, alpha=0.3)
+        lower.legend(loc='best', fontsize=8)
     figure.suptitle(title)
     figure.tight_layout()
     return _save(figure, path)

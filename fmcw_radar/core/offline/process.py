@@ -39,6 +39,10 @@ from typing import TYPE_CHECKING, TextIO
 import numpy as np
 from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__Point as Point
 from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__PointStamped as PointStamped
+from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__Quaternion as Quaternion
+from rosbags.typesys.stores.ros2_jazzy import (
+    geometry_msgs__msg__QuaternionStamped as QuaternionStamped,
+)
 from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__Twist as Twist
 from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__TwistStamped as TwistStamped
 from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__Vector3 as Vector3
@@ -60,6 +64,7 @@ from fmcw_radar.core.io import messages as msgs
 from fmcw_radar.core.io.mcap_integrity import DamagedChunk
 from fmcw_radar.core.io.mcap_salvage import describe_truncation
 from fmcw_radar.core.offline.collect import PlotCollector
+from fmcw_radar.core.tracking.periodic import PeriodicEstimate, PeriodicTracks, vital_signs
 from fmcw_radar.core.tracking.reasons import InvalidReason, ReasonTally
 
 if TYPE_CHECKING:  # imported when a run needs them (imaging pulls in scipy)
@@ -73,6 +78,7 @@ TOPIC_TRUTH_CHIRP_RANGES = '/radar/truth/chirp_ranges'
 VECTOR3_STAMPED = 'geometry_msgs/msg/Vector3Stamped'
 TWIST_STAMPED = 'geometry_msgs/msg/TwistStamped'
 POINT_STAMPED = 'geometry_msgs/msg/PointStamped'
+QUATERNION_STAMPED = 'geometry_msgs/msg/QuaternionStamped'
 
 
 
@@ -80,6 +86,13 @@ def track_topics(track_id: int) -> dict[str, str]:
     """Bag topics of one track: track 0 at ``/radar/<name>``, track k at ``/radar/track_<k>/``."""
     prefix = '/radar/' if track_id == 0 else f'/radar/track_{track_id}/'
     return {name: prefix + name for name in ('displacement', 'velocity', 'target_range')}
+
+
+def periodic_topics(track_id: int) -> dict[str, str]:
+    """Bag topics of one track's periodic motion (``vibration``, ``vital_signs``), placed as
+    :func:`track_topics`."""
+    prefix = '/radar/' if track_id == 0 else f'/radar/track_{track_id}/'
+    return {name: prefix + name for name in ('vibration', 'vital_signs')}
 
 
 @dataclass(frozen=True)
@@ -126,6 +139,9 @@ class TrackStats:
     displacement_min_m: float = np.inf
     displacement_max_m: float = -np.inf
     first_range_m: float = np.nan
+    segments: int = 0
+    periodic: PeriodicEstimate | None = None
+    vital: tuple[float, float, float, float] | None = None
 
 
 @dataclass
@@ -186,7 +202,12 @@ class ProcessSummary:
                 if stats.invalid_frames:
                     span += (f'; {stats.invalid_frames} invalid frames: '
                              f'{stats.reasons.describe()}')
+                if stats.segments > 1:
+                    span += f'; {stats.segments} segments (gaps too long to unwrap through)'
                 rows.append((f'  track {stats.track_id}', span))
+                if stats.periodic is not None:
+                    rows.append((f'  track {stats.track_id} periodic',
+                                 _periodic_text(stats.periodic, stats.vital)))
         rows.append(('wall time', f'{self.wall_s:.2f} s'
                      + (f' ({self.wall_s / self.frames * 1e3:.2f} ms per frame)'
                         if self.frames else '')))
@@ -197,6 +218,22 @@ class ProcessSummary:
         rows += [('damaged input', text) for text in self.damaged]
         width = max(len(name) for name, _ in rows)
         return '\n'.join(f'{name:<{width}}  {value}' for name, value in rows)
+
+
+def _periodic_text(estimate: PeriodicEstimate,
+                   vital: tuple[float, float, float, float] | None) -> str:
+    """The last periodic-motion estimate of a track, for the summary."""
+    text = (f'last {estimate.window_s:.1f} s: dominant {estimate.dominant_frequency_hz:.3f} Hz,'
+            f' peak-to-peak {estimate.peak_to_peak_m * 1e3:.3f} mm, RMS '
+            f'{estimate.rms_m * 1e3:.3f} mm')
+    if vital is None:
+        return text + (f'; no confident breathing rate (confidence '
+                       f'{estimate.breathing_confidence:.2f})')
+    breathing, b_confidence, heart, h_confidence = vital
+    text += f'; breathing {breathing * 60:.1f} /min (confidence {b_confidence:.2f})'
+    if np.isfinite(heart):
+        return text + f', heart {heart * 60:.1f} /min (confidence {h_confidence:.2f})'
+    return text + f', no confident heart rate (confidence {h_confidence:.2f})'
 
 
 def _timing(seconds: list[float]) -> str:
@@ -390,8 +427,11 @@ def _write_track(writer: BagWriter, frame: RadarFrame, frame_id: str, output: Tr
     topics = track_topics(int(output.track_id))
     zero = Vector3(x=0.0, y=0.0, z=0.0)
 
+    segment = float(output.segment)
+
     def displacement_message(header: Header, value: float) -> Vector3Stamped:
-        return Vector3Stamped(header=header, vector=Vector3(x=value, y=0.0, z=0.0))
+        # vector.y: the segment index (the tracking node's layout).
+        return Vector3Stamped(header=header, vector=Vector3(x=value, y=segment, z=0.0))
 
     def velocity_message(header: Header, value: float) -> TwistStamped:
         return TwistStamped(header=header,
@@ -420,12 +460,38 @@ def _write_track(writer: BagWriter, frame: RadarFrame, frame_id: str, output: Tr
     displacement = np.asarray(output.displacement_m, dtype=np.float64)
     finite = displacement[np.isfinite(displacement)]
     stats.messages += int(finite.size)
+    stats.segments = max(stats.segments, int(output.segment) + 1)
     if finite.size:
         stats.displacement_min_m = min(stats.displacement_min_m, float(finite.min()))
         stats.displacement_max_m = max(stats.displacement_max_m, float(finite.max()))
     ranges = np.asarray(output.range_m, dtype=np.float64)
     if np.isnan(stats.first_range_m) and np.any(np.isfinite(ranges)):
         stats.first_range_m = float(ranges[np.isfinite(ranges)][0])
+
+
+def _write_periodic(writer: BagWriter, frame: RadarFrame, frame_id: str, track_id: int,
+                    estimate: PeriodicEstimate, min_confidence: float, stats: TrackStats,
+                    counts: dict[str, int]) -> None:
+    """Write one periodic-motion estimate: ``vibration``, and ``vital_signs`` when the
+    breathing rate is confident (the tracking node's messages), stamped at the window's end."""
+    topics = periodic_topics(track_id)
+    stamp = int(_chirp_stamps_ns(frame, np.array([estimate.time_s]))[0])
+    header = msgs.header(stamp, frame_id)
+    vibration = Vector3Stamped(header=header, vector=Vector3(
+        x=float(estimate.dominant_frequency_hz), y=float(estimate.peak_to_peak_m),
+        z=float(estimate.rms_m)))
+    writer.write_message(topics['vibration'], VECTOR3_STAMPED, stamp, vibration)
+    counts[topics['vibration']] = counts.get(topics['vibration'], 0) + 1
+    stats.periodic = estimate
+    rates = vital_signs(estimate, min_confidence)
+    if rates is None:
+        return
+    stats.vital = rates
+    breathing, breathing_confidence, heart, heart_confidence = rates
+    message = QuaternionStamped(header=header, quaternion=Quaternion(
+        x=breathing, y=breathing_confidence, z=heart, w=heart_confidence))
+    writer.write_message(topics['vital_signs'], QUATERNION_STAMPED, stamp, message)
+    counts[topics['vital_signs']] = counts.get(topics['vital_signs'], 0) + 1
 
 
 # ---- the run --------------------------------------------------------------------------------
@@ -547,6 +613,7 @@ class _Run:
                 notes.append(f'tracking.channels lists {len(self.tracker.channels)} channels; '
                              f'the bag carries channel {self.first_channel} of each track')
         self.collector = PlotCollector(self.config) if options.plot_dir is not None else None
+        self.periodic: PeriodicTracks | None = None
 
     def write(self, writer: BagWriter, bar: ProgressBar) -> None:
         """Copy the side topics, then image and track every frame into ``writer``."""
@@ -599,6 +666,16 @@ class _Run:
             stats = self.summary.tracks.setdefault(track_id, TrackStats(track_id))
             _write_track(writer, item.frame, item.frame_id, output, stats,
                          self.summary.topic_counts)
+        if self.periodic is None:
+            self.periodic = PeriodicTracks(tracker.params, self.first_channel)
+        for track_id, estimate in self.periodic.add(outputs).items():
+            stats = self.summary.tracks.setdefault(track_id, TrackStats(track_id))
+            _write_periodic(writer, item.frame, item.frame_id, track_id, estimate,
+                            tracker.params.vital_min_confidence, stats,
+                            self.summary.topic_counts)
+            if self.collector is not None:
+                self.collector.add_periodic(track_id, estimate,
+                                            tracker.params.vital_min_confidence)
         if self.collector is not None:
             self.collector.add_tracking(item.frame, outputs, tracker)
 

@@ -58,6 +58,9 @@ FULL_COVERAGE_SHARE = 0.9
 #: stays mostly above it (on the Infineon recording 4 frames of 256 per receiver fall below).
 MIN_CHIRP_RADIUS = 0.25
 
+#: Recent gaps between frames whose median is the normal frame gap.
+FRAME_GAP_HISTORY = 16
+
 #: Chirps a line is fitted to for the phase at the track's first chirp.
 ORIGIN_FIT_CHIRPS = 32
 
@@ -166,6 +169,7 @@ class ChannelTrack:
     segment_start_s: float = -np.inf
     stable_since_s: float | None = None  # first chirp of the present stable stretch
     reporting: bool = False          # settled: the segment's values are reported
+    frame_gaps_s: list[float] = field(default_factory=list)  # recent gaps between frames
 
     @property
     def params(self) -> TrackingParams:
@@ -188,6 +192,10 @@ class ChannelTrack:
         """
         p = self.params
         count = times.size
+        if self.times.size and times.size:
+            # The frames' own spacing (a driver may pace them slower than the profile says).
+            self.frame_gaps_s = (self.frame_gaps_s + [float(times[0] - self.times[-1])])[
+                -FRAME_GAP_HISTORY:]
         self.times = np.concatenate([self.times, times])
         self.points = np.concatenate([self.points, points], axis=0)
         self.phase = np.concatenate([self.phase, np.full(count, np.nan)])
@@ -272,7 +280,11 @@ class ChannelTrack:
             return
         gap = float(self.times[-count] - self.times[published[-1]])
         settings = self.settings
-        if gap <= 1.5 * settings.normal_gap_s or gap <= settings.unwrappable_gap_s:
+        normal = max(settings.normal_gap_s, float(np.median(self.frame_gaps_s))
+                     if self.frame_gaps_s else 0.0)
+        # Normal frame gaps are bridged by the phase-rate prediction; a drop-out (a frame or
+        # more without published phases) only up to the velocity bound.
+        if gap <= 1.5 * normal or gap <= settings.unwrappable_gap_s:
             return
         self.new_segment(float(self.times[-count]))
 

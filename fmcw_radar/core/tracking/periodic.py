@@ -261,6 +261,24 @@ class PeriodicTracks:
         return estimates
 
 
+def vital_signs(estimate: PeriodicEstimate, min_confidence: float
+                ) -> tuple[float, float, float, float] | None:
+    """The ``vital_signs`` message fields of an estimate.
+
+    Returns
+    -------
+    (breathing_rate_hz, breathing_confidence, heart_rate_hz, heart_confidence) or None
+        None when the breathing rate is not confident (not a person, or not breathing
+        steadily); the heart rate is NaN when it is not confident.
+    """
+    if not estimate.breathing_confidence >= min_confidence:
+        return None
+    heart = estimate.heart_rate_hz if estimate.heart_confidence >= min_confidence \
+        else float('nan')
+    return (float(estimate.breathing_rate_hz), float(estimate.breathing_confidence),
+            float(heart), float(estimate.heart_confidence))
+
+
 def _detrend(values: np.ndarray, rate_hz: float, frequency_hz: float | None = None
              ) -> np.ndarray:
     """``values`` less their least-squares line, fitted jointly with a sinusoid at
@@ -352,10 +370,10 @@ def estimate_periodic(values: np.ndarray, rate_hz: float, time_s: float = 0.0,
     if breathing_confidence >= min_confidence:
         residual = _remove_harmonics(values, rate_hz, breathing)
         _, residual_spectrum, _ = _spectrum(residual, rate_hz)
-        # What is left at the harmonics themselves is breathing, not heart: not a candidate.
+        # What is left within one resolution of the harmonics is breathing, not heart.
         orders = np.arange(2, HARMONICS + 1)[:, None]
         near_harmonic = np.any(np.abs(frequencies[None, :] - orders * breathing)
-                               <= half_width * step, axis=0)
+                               <= 1 / window_s, axis=0)
         heart, h_index = _peak(frequencies, residual_spectrum, step, *HEART_BAND_HZ,
                                allowed=~near_harmonic)
         band = (frequencies >= HEART_BAND_HZ[0]) & (frequencies <= HEART_BAND_HZ[1])
@@ -373,4 +391,4 @@ def estimate_periodic(values: np.ndarray, rate_hz: float, time_s: float = 0.0,
 
 
 __all__ = ['BREATHING_BAND_HZ', 'HEART_BAND_HZ', 'PeriodicEstimate', 'PeriodicMotion',
-           'PeriodicTracks', 'estimate_periodic']
+           'PeriodicTracks', 'estimate_periodic', 'vital_signs']
