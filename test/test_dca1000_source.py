@@ -448,3 +448,49 @@ def test_the_emulator_plays_an_adc_data_bin(tmp_path: Path) -> None:
     assert [frame.sequence for frame in frames] == list(range(6))   # then the file ended
     for frame, expected in zip(frames, counts, strict=True):
         np.testing.assert_array_equal(frame.samples, expected)
+
+
+# ---- retries (the driver node's behaviour) ------------------------------------------------------
+def test_with_retry_a_card_that_comes_up_later_is_picked_up(tmp_path: Path) -> None:
+    from fmcw_radar.core.device.streaming import Backoff
+    loop = Loopback(tmp_path, max_frames=None, cli=False, source_options={
+        'cli_port': '', 'retry': Backoff(0.05, 0.2), 'card_timeout_s': 0.1,
+        'card_attempts': 1})
+    loop.source.start()                        # the card's thread is not running yet
+    try:
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and loop.source.failed_sessions < 2:
+            time.sleep(0.02)
+        assert loop.source.running and not loop.source.failed
+        assert 'no valid answer from the DCA1000' in loop.source.last_error
+        assert loop.source.stats().extras['last_error'] == loop.source.last_error
+        loop.emulator.start()
+        while time.monotonic() < deadline and len(loop.frames) < 10:
+            time.sleep(0.02)
+    finally:
+        loop.source.stop()
+        loop.emulator.close()
+    assert len(loop.frames) >= 10 and loop.source.counters.starts == 1
+    assert loop.messages('error')[0].endswith('trying again in 0.05 s (attempt 1)')
+
+
+def test_with_retry_a_stalled_stream_restarts_radar_and_card(tmp_path: Path) -> None:
+    from fmcw_radar.core.device.streaming import Backoff
+    loop = Loopback(tmp_path, max_frames=None,
+                    faults=Dca1000Faults(stall=0.05, stall_s=0.8, seed=1),
+                    source_options={'retry': Backoff(0.05, 0.2), 'stall_timeout_s': 0.3})
+    loop.run(lambda: loop.source.counters.starts >= 2 and len(loop.frames) >= 40, timeout_s=30)
+    assert loop.source.counters.starts >= 2, loop.events
+    assert 'no data for' in loop.source.last_error
+    assert loop.emulator.stats.commands.count('RECORD_START') >= 2
+    sequences = [frame.sequence for frame in loop.frames]
+    assert sequences == sorted(sequences) and len(set(sequences)) == len(sequences)
+    stamps = [frame.stamp_ns for frame in loop.frames]
+    assert np.all(np.diff(stamps) > 0)
+
+
+def test_with_retry_a_refused_cfg_line_still_ends_the_source(tmp_path: Path) -> None:
+    from fmcw_radar.core.device.streaming import Backoff
+    loop = failed_start(tmp_path, faults=Dca1000Faults(cli_error='channelCfg'),
+                        source_options={'retry': Backoff(0.05, 0.2)})
+    assert 'refused line' in loop.source.finished and loop.source.failed_sessions == 0

@@ -113,7 +113,7 @@ def test_installed_driver_publishes_the_emulated_card_and_imaging_finds_the_targ
         for m in clouds.snapshot()[:3]]
 
 
-def test_installed_driver_reports_a_card_that_never_answers(
+def test_installed_driver_reports_a_card_that_never_answers_and_keeps_trying(
         colcon_install: Path, installed_env: dict[str, str], tmp_path: Path) -> None:
     from diagnostic_msgs.msg import DiagnosticArray
     cfg = tmp_path / 'profile.cfg'
@@ -127,7 +127,7 @@ def test_installed_driver_reports_a_card_that_never_answers(
     node = rclpy.create_node('dca1000_silent_probe')
     diagnostics = Collector()
     node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics, 50)
-    messages: list[str] = []
+    errors: list[str] = []
     with ProcessGroup(tmp_path, env) as processes:
         processes.start('emulator', [
             str(lib / 'fmcw-radar'), 'emulate', '--device', 'dca1000', '--cfg', str(cfg),
@@ -141,15 +141,20 @@ def test_installed_driver_reports_a_card_that_never_answers(
             '-p', f'dca1000.config_port:={config_port}', '-p', f'dca1000.data_port:={data_port}'])
         try:
             deadline = time.monotonic() + 30.0
+            # The node keeps trying (reconnect backoff) and says why in its diagnostics: an
+            # ERROR that the card is not open, and the last error.
             while time.monotonic() < deadline and not any(
-                    'no valid answer from the DCA1000' in m for m in messages):
+                    'no valid answer from the DCA1000' in e for e in errors):
                 rclpy.spin_once(node, timeout_sec=0.1)
-                messages = [status.message for array in diagnostics.snapshot()
+                statuses = [status for array in diagnostics.snapshot()
                             for status in array.status if 'driver' in status.name
                             and status.level in (2, b'\x02')]
+                errors = [kv.value for status in statuses for kv in status.values
+                          if kv.key == 'last_error']
             assert driver.alive, processes.logs()          # an error, not a crash
-            assert any('no valid answer from the DCA1000' in m and card_ip in m
-                       for m in messages), (messages, processes.logs())
+            assert any('no valid answer from the DCA1000' in e and card_ip in e
+                       for e in errors), (errors, processes.logs())
+            assert any('not open' in status.message for status in statuses)
         finally:
             node.destroy_node()
             rclpy.try_shutdown()

@@ -36,7 +36,14 @@ EventCallback = Callable[[str, str], None]
 
 
 class CardError(RuntimeError):
-    """The card cannot be reached, refused a command or answered garbage only."""
+    """The card cannot be reached, refused a command or answered garbage only.
+
+    ``permanent`` is set when trying again cannot help (the playback bitfile).
+    """
+
+    def __init__(self, message: str, permanent: bool = False) -> None:
+        super().__init__(message)
+        self.permanent = permanent
 
 
 def bind_error(what: str, address: str, port: int, error: OSError) -> CardError:
@@ -240,7 +247,7 @@ class Dca1000Card:
         self.on_event('info', f'DCA1000 {self.fpga_ip}: FPGA version {self.version}')
         if status & 0x4000:
             raise CardError(f'DCA1000 {self.fpga_ip} runs the playback bitfile '
-                            f'({self.version}); flash the capture bitfile')
+                            f'({self.version}); flash the capture bitfile', permanent=True)
         self.command(Command.CONFIG_PACKET_DATA,
                      config_packet_data_payload(packet_bytes, packet_delay_us))
         self.command(Command.CONFIG_FPGA_GEN, config_fpga_gen_payload())

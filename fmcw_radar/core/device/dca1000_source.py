@@ -48,6 +48,7 @@ from fmcw_radar.core.device.dca1000_card import CardError, Dca1000Card, bind_err
 from fmcw_radar.core.device.mmwave_cli import CliError, MmwaveCli
 from fmcw_radar.core.device.serial_port import OpenPort, open_serial_port
 from fmcw_radar.core.device.source import SourceContext, SourceStats
+from fmcw_radar.core.device.streaming import Backoff
 from fmcw_radar.core.frame import RadarFrame
 from fmcw_radar.core.protocol.dca1000 import (
     DATA_HEADER_LENGTH,
@@ -85,6 +86,10 @@ MAX_REPORTED_SENDERS = 16
 
 def _noop_event(level: str, message: str) -> None:
     pass
+
+
+class StreamStalledError(RuntimeError):
+    """No data for ``stall_timeout_s`` while streaming."""
 
 
 def request_receive_buffer(sock: socket.socket, requested: int) -> int:
@@ -156,6 +161,14 @@ class Dca1000FrameSource:
         Frames in the stamp estimator's window.
     ring_frames : int
         Frames the reassembly holds at once.
+    retry : Backoff, optional
+        Try a failed start-up again after these delays (a card not powered yet, a CLI port
+        busy after power-up), and start again when the stream stalls; a refused ``.cfg`` line
+        or the playback bitfile end the source at once. None (default): the first failure
+        ends the source.
+    stall_timeout_s : float, optional
+        With ``retry``: no data for this long while streaming restarts the session (default
+        10 frame periods, at least 2 s).
     on_event : callable, optional
         ``on_event(level, message)``.
     clock_ns : callable
@@ -176,6 +189,7 @@ class Dca1000FrameSource:
                  ring_frames: int = 4, packet_delay_us: float = DEFAULT_PACKET_DELAY_US,
                  cli_timeout_s: float = 2.0, start_timeout_s: float = 5.0,
                  card_timeout_s: float = 0.5, card_attempts: int = 3,
+                 retry: Backoff | None = None, stall_timeout_s: float | None = None,
                  on_event: EventCallback | None = None,
                  clock_ns: Callable[[], int] = time.time_ns,
                  open_port: OpenPort = open_serial_port) -> None:
@@ -201,6 +215,13 @@ class Dca1000FrameSource:
         self.cli_timeout_s, self.start_timeout_s = cli_timeout_s, start_timeout_s
         self.card_timeout_s, self.card_attempts = card_timeout_s, card_attempts
         self.open_port = open_port
+        self.retry = retry
+        # With retries, a silent stream is a failure too (restarted); default: 10 frames, >= 2 s.
+        self.stall_timeout_s = stall_timeout_s if stall_timeout_s is not None else (
+            max(2.0, 10 * config.frame_period_s) if retry is not None else 0.0)
+        #: Sessions that failed and were tried again, and why the last one failed.
+        self.failed_sessions = 0
+        self.last_error = ''
         self.hardware_id = f'DCA1000 {fpga_ip}' + (f' + CLI {self.cli_port}' if self.cli_port
                                                    else ' (radar configured elsewhere)')
         self.frame_bytes = frame_bytes(config)
@@ -263,6 +284,32 @@ class Dca1000FrameSource:
 
     # ---- the thread ------------------------------------------------------------------------
     def _run(self) -> None:
+        """Sessions (start-up, streaming, shutdown) until stopped; with ``retry``, a failed or
+        stalled session is followed by a new one after the backoff delay."""
+        attempt = 0
+        while not self._stop.is_set():
+            starts = self.counters.starts
+            message, permanent = self._session()
+            if message is None or self._stop.is_set():
+                break
+            if self.retry is None or permanent:
+                self._fail(message)
+                break
+            if self.counters.starts > starts:
+                attempt = 0                       # it streamed: start the backoff again
+            self.last_error = message
+            self.failed_sessions += 1
+            delay = self.retry.delay_s(attempt)
+            attempt += 1
+            self._event('error' if attempt == 1 else 'warn',
+                        f'{message}; trying again in {delay:.3g} s (attempt {attempt})')
+            self._stop.wait(delay)
+        if not self._stop.is_set() and self.finished is None:
+            self.finished = 'the receive thread ended'
+
+    def _session(self) -> tuple[str | None, bool]:
+        """One start-up, streaming and shutdown: (None, False) when stopped, else (why,
+        whether trying again cannot help)."""
         cli_started = False
         try:
             self._open_sockets()
@@ -273,7 +320,7 @@ class Dca1000FrameSource:
                 self.cli.open()
                 self.cli.configure(self.cfg)
             if self._stop.is_set():
-                return
+                return None, False
             assert self.card is not None
             self.card.bring_up(packet_delay_us=self.packet_delay_us)
             self._drain()
@@ -289,10 +336,13 @@ class Dca1000FrameSource:
                         f'{self.config.frame_period_s * 1e3:.4g} ms to '
                         f'{self.host_ip}:{self.data_port}')
             self._receive()
+            return None, False
         except (CliError, CardError) as error:
-            self._fail(str(error))
+            return str(error), error.permanent
+        except StreamStalledError as error:
+            return str(error), False
         except OSError as error:
-            self._fail(f'{self.hardware_id}: {error}')
+            return f'{self.hardware_id}: {error}', False
         finally:
             self.streaming = False
             self._shut_down(cli_started)
@@ -390,6 +440,12 @@ class Dca1000FrameSource:
     def _idle(self) -> None:
         assert self.card is not None
         self.card.poll()
+        quiet_s = (time.monotonic_ns() - self._last_data) * 1e-9
+        if self.stall_timeout_s and quiet_s > self.stall_timeout_s:
+            raise StreamStalledError(
+                f'{self.hardware_id}: no data for {quiet_s:.3g} s while streaming (the radar '
+                'stopped or was reset, the LVDS or Ethernet cable, the card): starting the '
+                'radar and the card again')
         if time.monotonic_ns() - self._last_data > IDLE_EXPIRE_S * 1e9 and \
                 self.assembler.pending_bytes:
             for frame in self.assembler.expire(time.monotonic_ns()):
@@ -455,8 +511,6 @@ class Dca1000FrameSource:
                 self._deliver(frame)
             self._data_socket.close()
             self._data_socket = None
-        if not self._stop.is_set() and self.finished is None:
-            self.finished = 'the receive thread ended'
 
     def _drain_tail(self, quiet_s: float = 0.05, longest_s: float = 0.5) -> None:
         """Feed the packets still in flight after sensorStop (bounded)."""
@@ -493,6 +547,8 @@ class Dca1000FrameSource:
             incomplete_published=counters.incomplete_published,
             receive_buffer_requested=counters.receive_buffer_requested,
             receive_buffer_granted=counters.receive_buffer_granted)
+        if self.last_error:
+            extras['last_error'] = self.last_error
         card = self.card
         if card is not None:
             extras.update(card_system_errors=card.system_errors, card_bad_acks=card.bad_acks,
@@ -516,7 +572,7 @@ class Dca1000FrameSource:
             corrupt=counters.malformed_packets + counters.absurd_byte_counts +
             assembler.out_of_window_packets,
             connected=self.streaming, reconnects=max(0, counters.starts - 1),
-            open_failures=1 if self.failed and not counters.starts else 0,
+            open_failures=self.failed_sessions + (1 if self.failed else 0),
             read_errors=counters.receive_errors, callback_errors=counters.callback_errors,
             bytes_read=counters.bytes_read, seconds_since_data=self.seconds_since_data(),
             clock_offset_ns=self.clock.offset_ns, finished=self.finished, failed=self.failed,
@@ -539,6 +595,7 @@ def open_dca1000(settings: DriverSettings, context: SourceContext) -> Dca1000Fra
         config_port=section.config_port, data_port=section.data_port,
         publish_incomplete=section.publish_incomplete, iq_order=section.iq_order,
         board=section.board or None, clock_window=settings.clock_window,
+        retry=Backoff(settings.reconnect_initial_s, settings.reconnect_max_s),
         on_event=context.on_event, clock_ns=context.clock_ns)
 
 

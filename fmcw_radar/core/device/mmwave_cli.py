@@ -27,7 +27,15 @@ EventCallback = Callable[[str, str], None]
 
 
 class CliError(RuntimeError):
-    """The radar's CLI refused a line, did not answer, or cannot be opened."""
+    """The radar's CLI refused a line, did not answer, or cannot be opened.
+
+    ``permanent`` is set when the radar refused a line: trying again cannot help (the .cfg
+    must change); a port that cannot be opened or does not answer may come back.
+    """
+
+    def __init__(self, message: str, permanent: bool = False) -> None:
+        super().__init__(message)
+        self.permanent = permanent
 
 
 def _words(reply: str) -> list[str]:
@@ -145,7 +153,8 @@ class MmwaveCli:
         errors = [item for item in lines if 'error' in item.lower() and item not in warnings]
         if errors or 'Done' not in lines:
             shown = ' | '.join(lines) if lines else '(nothing but the prompt)'
-            raise CliError(f'radar CLI {self.port_name} refused {where}{text!r}: {shown}')
+            raise CliError(f'radar CLI {self.port_name} refused {where}{text!r}: {shown}',
+                           permanent=True)
         for item in warnings:
             self.warnings.append(f'{where}{text}: {item}')
             self.on_event('warn', f'radar CLI {self.port_name}: {where}{text!r}: {item}')
