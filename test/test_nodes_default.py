@@ -28,7 +28,7 @@ from fmcw_radar.cli.supervisor import ProcessGroup  # noqa: E402
 from fmcw_radar.nodes.messages import stamp_to_ns  # noqa: E402
 
 FIRST_VALID_WITHIN_S = 5.0
-TRACK_TOPICS = ('displacement', 'velocity', 'target_range')
+TRACK_TOPICS = ('displacement', 'velocity', 'target_range', 'vibration', 'vital_signs')
 
 
 def publishers_of(graph, topic: str) -> list[str]:

@@ -171,7 +171,7 @@ def test_publishers_of_every_expected_track_exist_before_any_frame(graph) -> Non
         return any(info.node_name == node.get_name()
                    for info in graph.harness.get_publishers_info_by_topic(topic))
 
-    names = ('displacement', 'velocity', 'target_range')
+    names = ('displacement', 'velocity', 'target_range', 'vibration', 'vital_signs')
     expected = [f'{namespace}/{prefix}{name}' for prefix in ('', 'track_1/', 'track_2/')
                 for name in names]
     wait_until(lambda: all(published(topic) for topic in expected), 10.0, 'the publishers')

@@ -47,7 +47,8 @@ SCENARIO = DEFAULT_SCENARIO
 NAMESPACE = '/radar'
 NODES = ('driver_node', 'imaging_node', 'tracking_node')
 RECORDED_TOPICS = ('/radar/frames', '/radar/config', '/radar/points', '/radar/displacement',
-                   '/radar/velocity', '/radar/target_range', '/radar/truth/targets',
+                   '/radar/velocity', '/radar/target_range', '/radar/vibration',
+                   '/radar/vital_signs', '/radar/truth/targets',
                    '/radar/truth/chirp_ranges', '/radar/truth/chirp_velocities',
                    '/diagnostics')
 #: What the demo writes into DIR (removed first when present, nothing else is touched): the
