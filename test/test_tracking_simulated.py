@@ -131,8 +131,9 @@ def test_linearity_is_the_deviation_from_the_best_line_in_percent_of_500_mm() ->
         return motion_accuracy.TrackedRun(
             name='made up', times_s=true / 0.01, displacement_m=measured, velocity_mps=nan,
             velocity_times_s=nan, range_m=1.5 + measured, range_bin=np.zeros(true.size, int),
-            target=0, true_range_m=1.5 + true, true_velocity_mps=nan, reasons=(),
-            seconds_per_frame=np.zeros(0), chirps_per_frame=64)
+            segment=np.zeros(true.size, int), target=0, true_range_m=1.5 + true,
+            true_velocity_mps=nan, reasons=(), seconds_per_frame=np.zeros(0),
+            chirps_per_frame=64)
 
     assert motion_accuracy.linearity_percent(run_of(1.01 * true + 1e-3)) < 1e-9
     # The best line through a parabola leaves 2/3 of its height at the middle, 1/3 at the ends.
@@ -140,6 +141,25 @@ def test_linearity_is_the_deviation_from_the_best_line_in_percent_of_500_mm() ->
     assert bowed == pytest.approx(0.05 * 2 / 3, rel=0.02)
     assert np.max(np.abs(motion_accuracy.displacement_error_m(run_of(true + bow)))) == \
         pytest.approx(0.25e-3)
+
+
+def test_displacement_error_restarts_with_each_segment() -> None:
+    """A gap starts a new segment whose displacement restarts at 0 at its first valid sample:
+    the truth is taken from there too, so an exact track has no error."""
+    true_range = 1.5 + 0.01 * np.arange(10.0)
+    measured = true_range - 1.5
+    segment = np.zeros(10, int)
+    measured[4:6] = np.nan                       # the gap (invalid samples keep segment 0)
+    segment[6:] = 1
+    measured[6:] = true_range[6:] - true_range[6]
+    nan = np.full(10, np.nan)
+    run = motion_accuracy.TrackedRun(
+        name='made up', times_s=np.arange(10.0), displacement_m=measured, velocity_mps=nan,
+        velocity_times_s=nan, range_m=true_range, range_bin=np.zeros(10, int), segment=segment,
+        target=0, true_range_m=true_range, true_velocity_mps=nan, reasons=(),
+        seconds_per_frame=np.zeros(0), chirps_per_frame=1)
+    np.testing.assert_allclose(motion_accuracy.displacement_error_m(run), 0.0, atol=1e-15)
+    assert motion_accuracy.accuracy(run).final_displacement_m == pytest.approx(0.03)
 
 
 # ---- Fig 9-10: five-phase velocity profile, Delta t = 0.3 s ------------------------------

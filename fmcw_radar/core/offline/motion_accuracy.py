@@ -8,9 +8,11 @@ the simulator's truth of the followed target at the same chirps. The metrics, th
 definitions the tests, ``bench_tracking`` and ``bench_report`` use:
 
 - **displacement error**: measured displacement minus true displacement, on every valid
-  sample; the true displacement is the target's range minus its range at the track's origin
-  (the first chirp of the track's first output: the start of the run when the start range is
-  given, as in the paper). Max absolute, mean and standard deviation are reported.
+  sample; the true displacement is the target's range minus its range at the origin of the
+  sample's continuity segment: the first chirp of the track's first output for segment 0 (the
+  start of the run when the start range is given, as in the paper), the segment's first valid
+  sample for a later one (its displacement restarts at 0 there). Max absolute, mean and
+  standard deviation are reported.
 - **linearity**: the largest deviation of the measured displacement from its least-squares
   line against the true displacement (over every valid sample of the run), in percent of the
   paper's 500 mm measurement range (its 0.05 % is 0.25 mm).
@@ -68,6 +70,8 @@ class TrackedRun:
         Every output sample of the track (valid or not, NaN where not), in order (s, m, m/s).
     range_bin : ndarray of int, shape (S,)
         The bin tracked at each sample.
+    segment : ndarray of int, shape (S,)
+        The continuity segment of each sample (``TrackOutput.segment``).
     target : int
         The scenario target followed: the one nearest the track's first valid range.
     true_range_m : ndarray, shape (S,)
@@ -89,6 +93,7 @@ class TrackedRun:
     velocity_times_s: np.ndarray
     range_m: np.ndarray
     range_bin: np.ndarray
+    segment: np.ndarray
     target: int
     true_range_m: np.ndarray
     true_velocity_mps: np.ndarray
@@ -103,8 +108,16 @@ class TrackedRun:
 
     @property
     def true_displacement_m(self) -> np.ndarray:
-        """True range change since the track's origin (its first sample), shape (S,), m."""
-        return self.true_range_m - self.true_range_m[0]
+        """True range change since the origin of each sample's segment, shape (S,), m.
+
+        Segment 0 starts at the track's first sample; a later segment at its first valid one.
+        """
+        origin = np.zeros(self.segment.size, dtype=int)
+        for segment in np.unique(self.segment[self.valid]):
+            if segment > 0:
+                members = self.segment == segment
+                origin[members] = np.flatnonzero(members & self.valid)[0]
+        return self.true_range_m - self.true_range_m[origin]
 
 
 def track_scenario(scenario: Scenario | str, params: TrackingParams | None = None, *,
@@ -135,7 +148,8 @@ def track_scenario(scenario: Scenario | str, params: TrackingParams | None = Non
                       else paper_params(scenario))
     config = simulator.config
     keys = ('times_s', 'displacement_m', 'velocity_mps', 'velocity_times_s', 'range_m')
-    parts: dict[str, list[np.ndarray]] = {key: [] for key in (*keys, 'bin', 'truth')}
+    parts: dict[str, list[np.ndarray]] = {key: [] for key in (*keys, 'bin', 'segment',
+                                                             'truth')}
     reasons, seconds = [], []
     channel: int | None = None
     for index in range(simulator.num_frames):
@@ -155,6 +169,7 @@ def track_scenario(scenario: Scenario | str, params: TrackingParams | None = Non
         for key in keys:
             parts[key].append(np.asarray(getattr(output, key), dtype=np.float64))
         parts['bin'].append(np.full(output.times_s.size, output.quality.range_bin))
+        parts['segment'].append(np.full(output.times_s.size, output.segment))
         # Truth of every target at this channel's chirps (its TX slot fires them).
         parts['truth'].append(truth.range_m[:, :, output.channel // config.num_rx])
         reasons.append(output.reason)
@@ -173,7 +188,8 @@ def track_scenario(scenario: Scenario | str, params: TrackingParams | None = Non
     motion_end_s = simulator.num_frames * config.frame_period_s
     inside = (centre - window_s / 2 >= 0) & (centre + window_s / 2 <= motion_end_s)
     return TrackedRun(
-        name=scenario.name, range_bin=np.concatenate(parts['bin']).astype(int), target=target,
+        name=scenario.name, range_bin=np.concatenate(parts['bin']).astype(int),
+        segment=np.concatenate(parts['segment']).astype(int), target=target,
         true_range_m=truths[target], true_velocity_mps=np.where(inside, true_velocity, np.nan),
         reasons=tuple(reasons), seconds_per_frame=np.asarray(seconds),
         chirps_per_frame=config.chirps_per_frame, **series)
