@@ -35,7 +35,7 @@ def test_colcon_install_layout(colcon_install: Path) -> None:
     share = colcon_install / 'share'
     assert (share / 'ament_index' / 'resource_index' / 'packages' / 'fmcw_radar').is_file()
     assert (share / 'fmcw_radar' / 'package.xml').is_file()
-    for preset in ('iwr6843_60ghz.yaml', 'bgt24_24ghz.yaml'):
+    for preset in ('iwr6843_60ghz.yaml', 'bgt24_24ghz.yaml', 'mmwave/iwr6843isk_dca1000.cfg'):
         assert (share / 'fmcw_radar' / 'config' / preset).is_file()
     for launch_file in (REPO_ROOT / 'launch').glob('*.launch.py'):
         assert (share / 'fmcw_radar' / 'launch' / launch_file.name).is_file()

@@ -83,7 +83,8 @@ class Dca1000Settings:
     """``dca1000.*``: a TI xWR68xx/18xx radar (UART CLI) streaming through a DCA1000EVM (UDP)."""
 
     cli_config: str = field(default='', metadata=spec(
-        'mmWave .cfg file sent to the radar CLI (also the radar configuration)'))
+        'mmWave .cfg file sent to the radar CLI (also the radar configuration), or the name '
+        'of a shipped one in config/mmwave (iwr6843isk_dca1000)'))
     cli_port: str = field(default='', metadata=spec(
         "radar CLI serial port or pyserial URL; '' = someone else configures the radar "
         '(mmWave Studio): only the card is driven'))
