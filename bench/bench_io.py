@@ -11,9 +11,9 @@ Measured side by side in the same run, one thread:
 - Bags: frames -> MCAP / sqlite3 bag with ``BagWriter`` and back with ``read_frames``, against
   writing and reading the same CDR bytes to a plain file (the disk floor).
 - MCAP integrity: what the CRCs cost. Writing the same CDR bytes with the rosbags writer (CRCs
-  0, as before) and with the package's (chunk and summary CRCs). Reading with ``read_frames``
-  (chunk CRCs checked), the same bag with its chunk CRCs cleared (nothing to check), and the
-  rosbags reader on that copy (the reading path before CRCs), decoding alike.
+  0, as before) and with the package's (chunk and summary CRCs). Reading the raw messages with
+  the rosbags reader (before), and with ``BagReader`` on a copy whose chunk CRCs are cleared
+  (nothing to check) and on the bag with them (checked).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import numpy as np
 from bench.common import BenchContext, Section, markdown_table, median_seconds
 from fmcw_radar.core.config import load_radar_config
 from fmcw_radar.core.frame import RadarFrame
-from fmcw_radar.core.io import BagWriter, messages, read_frames
+from fmcw_radar.core.io import BagReader, BagWriter, messages, read_frames
 from fmcw_radar.core.io.mcap_integrity import McapChunks
 
 POINT_DTYPE = np.dtype([(name, '<f4') for name in (
@@ -204,7 +204,11 @@ def _clear_chunk_crcs(file: Path) -> None:
 
 
 def crc_rows(context: BenchContext, figures: dict[str, float]) -> list[list[object]]:
-    """Write and read throughput with the MCAP CRCs, against the same without them."""
+    """Write and read throughput with the MCAP CRCs, against the same without them.
+
+    The variants are timed in turns (round robin) and the fastest round of each is kept: on a
+    busy machine that is the least disturbed one, and every variant saw the same conditions.
+    """
     from rosbags.rosbag2 import Reader, Writer
     from rosbags.rosbag2.enums import StoragePlugin
 
@@ -214,7 +218,7 @@ def crc_rows(context: BenchContext, figures: dict[str, float]) -> list[list[obje
     count = 20 if context.quick else 200
     period = round(config.frame_period_s * 1e9)
     cdr = encode_image(frame)
-    repeat = 1 if context.quick else 3
+    rounds = 2 if context.quick else 5
     with tempfile.TemporaryDirectory(prefix='bench_crc_') as folder:
         root = Path(folder)
 
@@ -228,38 +232,42 @@ def crc_rows(context: BenchContext, figures: dict[str, float]) -> list[list[obje
                 for k in range(count):
                     writer.write(connection, frame.stamp_ns + k * period, cdr)
 
-        before_s = median_seconds(lambda: write(Writer, 'plain'), repeat=repeat, warmup=1)
-        after_s = median_seconds(lambda: write(_CrcWriter, 'crc'), repeat=repeat, warmup=1)
-        megabytes = next((root / 'crc').glob('*.mcap')).stat().st_size / 1e6
-        plain = root / 'plain'
-        with BagWriter(root / 'sealed') as bag:
+        sealed, plain = root / 'sealed', root / 'plain'
+        with BagWriter(sealed) as bag:
             bag.write_config(config, frame.stamp_ns)
             for k in range(count):
                 bag.write_frame(RadarFrame(frame.samples, stamp_ns=frame.stamp_ns + k * period))
-        shutil.rmtree(plain)
-        shutil.copytree(root / 'sealed', plain)
+        shutil.copytree(sealed, plain)
         _clear_chunk_crcs(next(plain.glob('*.mcap')))
-        read_checked = median_seconds(lambda: sum(1 for _ in read_frames(root / 'sealed')),
-                                      repeat=repeat)
-        read_unchecked = median_seconds(lambda: sum(1 for _ in read_frames(plain)),
-                                        repeat=repeat)
+        megabytes = next(sealed.glob('*.mcap')).stat().st_size / 1e6
 
         def read_rosbags() -> int:
             with Reader(plain) as reader:
-                return sum(1 for connection, _, data in reader.messages()
-                           if connection.topic == '/radar/frames' and
-                           messages.frame_from_image(messages.expect(messages.deserialize(
-                               data, messages.IMAGE), messages.Image), config) is not None)
+                return sum(len(data) for _, _, data in reader.messages())
 
-        assert read_rosbags() == count
-        read_before = median_seconds(read_rosbags, repeat=repeat)
-    figures['io.crc_write_mb_s'] = megabytes / after_s
-    figures['io.crc_write_before_mb_s'] = megabytes / before_s
-    figures['io.crc_read_checked_mb_s'] = megabytes / read_checked
-    figures['io.crc_read_unchecked_mb_s'] = megabytes / read_unchecked
-    figures['io.crc_read_rosbags_mb_s'] = megabytes / read_before
-    return [[count, f'{megabytes:.1f}', megabytes / before_s, megabytes / after_s,
-             megabytes / read_before, megabytes / read_unchecked, megabytes / read_checked]]
+        def read_ours(path: Path) -> int:
+            with BagReader(path) as reader:
+                return sum(len(data) for _, _, _, data in reader.raw_messages())
+
+        variants = {
+            'write_before': lambda: write(Writer, 'before'),
+            'write_crc': lambda: write(_CrcWriter, 'after'),
+            'read_before': read_rosbags,
+            'read_unchecked': lambda: read_ours(plain),
+            'read_checked': lambda: read_ours(sealed),
+        }
+        assert read_rosbags() == read_ours(plain) == read_ours(sealed)
+        best = {name: float('inf') for name in variants}
+        for _ in range(rounds):
+            for name, function in variants.items():
+                start = time.perf_counter()
+                function()
+                best[name] = min(best[name], time.perf_counter() - start)
+    rates = {name: megabytes / seconds for name, seconds in best.items()}
+    for name, rate in rates.items():
+        figures[f'io.crc_{name}_mb_s'] = rate
+    return [[count, f'{megabytes:.1f}', rates['write_before'], rates['write_crc'],
+             rates['read_before'], rates['read_unchecked'], rates['read_checked']]]
 
 
 def run(context: BenchContext) -> Section:
@@ -287,9 +295,10 @@ def run(context: BenchContext) -> Section:
                         'plain write MB/s', 'plain read MB/s'], bags), '',
         'What the MCAP CRCs cost (`core.io.mcap_integrity`): 60 GHz frame CDR bytes written '
         'with the rosbags writer (CRCs 0, before) and with the package\'s (chunk CRC as each '
-        'chunk closes, summary CRC on close); frames read with the rosbags reader (before), '
-        'with `read_frames` on a copy whose chunk CRCs are cleared, and with `read_frames` '
-        'checking them (decode + validate in all three).', '',
+        'chunk closes, summary CRC on close); the raw messages read back with the rosbags '
+        'reader (before), with `BagReader.raw_messages` on a copy whose chunk CRCs are '
+        'cleared, and with it checking them (no decoding: that cost is the same for all); '
+        'fastest of 5 rounds taken in turns.', '',
         markdown_table(['frames', 'MB', 'write MB/s (before)', 'write MB/s (CRCs)',
                         'read MB/s (rosbags, before)', 'read MB/s (no CRCs)',
                         'read MB/s (CRCs checked)'], crcs),
