@@ -298,7 +298,7 @@ def run(context: BenchContext) -> Section:
         'chunk closes, summary CRC on close); the raw messages read back with the rosbags '
         'reader (before), with `BagReader.raw_messages` on a copy whose chunk CRCs are '
         'cleared, and with it checking them (no decoding: that cost is the same for all); '
-        'fastest of 5 rounds taken in turns.', '',
+        'fastest of the rounds taken in turns (5; 2 with --quick).', '',
         markdown_table(['frames', 'MB', 'write MB/s (before)', 'write MB/s (CRCs)',
                         'read MB/s (rosbags, before)', 'read MB/s (no CRCs)',
                         'read MB/s (CRCs checked)'], crcs),
