@@ -8,7 +8,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from test_import_dca1000 import ISK_CFG
 
 from fmcw_radar.core.device.dca1000_emulator import (
@@ -38,8 +37,8 @@ def free_ports(host: str = '127.0.0.1') -> tuple[int, int]:
 
 
 def card_address(seed: int) -> str:
-    """A loopback address other than 127.0.0.1 (tests of parallel sessions spread out)."""
-    return f'127.0.{np.random.default_rng(seed).integers(1, 250)}.{2 + seed % 250}'
+    """A loopback address 127.0.0.x other than 127.0.0.1 (the ports keep parallel runs apart)."""
+    return f'127.0.0.{2 + seed % 250}'
 
 
 def scenario_bytes(config: Any, seed: int = 5) -> Callable[[int], bytes]:
@@ -56,14 +55,14 @@ class Loopback:
 
     def __init__(self, folder: Path, *, text: str = LIVE_CFG, faults: Dca1000Faults | None = None,
                  max_frames: int | None = 40, cli: bool = True, flush: bool = True,
-                 seed: int = 0, source_options: dict | None = None,
+                 seed: int = 0, card_ip: str | None = None, source_options: dict | None = None,
                  emulator_options: dict | None = None) -> None:
         self.cfg_path = folder / 'profile.cfg'
         self.cfg_path.write_text(text)
         self.cfg = parse_mmwave_cfg(text, str(self.cfg_path))
         self.config = config_from_mmwave_cfg(self.cfg)[0]
         self.record = folder / 'adc_data.bin'
-        self.card_ip = card_address(seed + int(time.monotonic_ns() % 997))
+        self.card_ip = card_ip or card_address(seed + int(time.monotonic_ns() % 997))
         self.config_port, self.data_port = free_ports()
         self.emulator = Dca1000Emulator(
             self.config, scenario_bytes(self.config), card_ip=self.card_ip,

@@ -119,8 +119,8 @@ def test_a_stalled_stream_counts_the_lost_frames_from_the_byte_count(tmp_path: P
 def test_two_cards_on_different_addresses_captured_at_once(tmp_path: Path) -> None:
     (tmp_path / 'a').mkdir()
     (tmp_path / 'b').mkdir()
-    first = Loopback(tmp_path / 'a', max_frames=25, seed=1)
-    second = Loopback(tmp_path / 'b', max_frames=25, seed=2)
+    first = Loopback(tmp_path / 'a', max_frames=25, card_ip='127.0.0.21')
+    second = Loopback(tmp_path / 'b', max_frames=25, card_ip='127.0.0.22')
     assert first.card_ip != second.card_ip
     for loop in (first, second):
         loop.emulator.start()
@@ -289,7 +289,8 @@ def test_the_emulator_refuses_non_loopback_addresses(tmp_path: Path) -> None:
     from fmcw_radar.core.device.dca1000_emulator import Dca1000Emulator
     from fmcw_radar.core.protocol.mmwave_cfg import config_from_mmwave_cfg
     config = config_from_mmwave_cfg(LIVE_CFG)[0]
-    for key, address in (('card_ip', '192.168.33.180'), ('host_ip', '10.0.0.1')):
+    for key, address in (('card_ip', '192.168.33.180'), ('host_ip', '10.0.0.1'),
+                         ('card_ip', '127.0.1.2'), ('host_ip', 'localhost')):
         with pytest.raises(ConfigError) as caught:
             Dca1000Emulator(config, lambda k: None, **{key: address})
         assert caught.value.key == key

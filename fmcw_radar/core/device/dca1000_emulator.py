@@ -115,10 +115,14 @@ def parse_dca1000_faults(text: str) -> Dca1000Faults:
     return build(Dca1000Faults, values, prefix='faults')
 
 
+#: The only addresses the emulator binds or sends to.
+EMULATOR_NETWORK = ipaddress.IPv4Network('127.0.0.0/24')
+
+
 def require_loopback(key: str, address: str) -> str:
-    """``address`` if it is a 127.x.x.x address; ConfigError otherwise (never a real network)."""
+    """``address`` if it is a 127.0.0.x address; ConfigError otherwise (never a real network)."""
     try:
-        loopback = ipaddress.IPv4Address(address).is_loopback
+        loopback = ipaddress.IPv4Address(address) in EMULATOR_NETWORK
     except ValueError:
         loopback = False
     if not loopback:
