@@ -27,6 +27,7 @@ from fmcw_radar.core.io import (
     BagReader,
     BagWriter,
     read_frames,
+    remove_bag,
     staging_path,
 )
 from fmcw_radar.core.io import messages as msgs
@@ -194,6 +195,13 @@ def test_damage_to_the_chunk_header_or_index_is_caught(simulated: Path, tmp_path
     flip(mcap_file(summary), [position + 9 + 8])
     with pytest.raises(BagError, match='summary CRC mismatch'):
         BagReader(summary)
+    # A schema name length in the summary: rosbags refuses the file, the error says why.
+    schema = copy_bag(simulated, tmp_path, 'schema')
+    start = struct.unpack_from('<Q', data, len(data) - 37 + 9)[0]
+    assert data[start] == 0x03  # the summary starts with the Schema record
+    flip(mcap_file(schema), [start + 9 + 2 + 3])
+    with pytest.raises(BagError, match='summary CRC mismatch.*ReaderError'):
+        BagReader(schema)
 
 
 def test_eighty_random_flipped_bytes_never_go_unnoticed(simulated: Path, tmp_path: Path,
@@ -270,6 +278,16 @@ def test_overwrite_keeps_the_old_output_until_the_new_one_is_complete(
     assert not staging_path(out).exists()
     summary = process_bag(simulated, out, options=ProcessOptions(image=False, overwrite=True))
     assert summary.frames == FRAMES and not staging_path(out).exists()
+
+
+def test_remove_bag_removes_a_bag_and_its_staging_folder_only(simulated: Path,
+                                                              tmp_path: Path) -> None:
+    bag = copy_bag(simulated, tmp_path, 'run')
+    staging_path(bag).mkdir()
+    (tmp_path / 'run.txt').write_text('a neighbour')
+    remove_bag(bag)
+    assert sorted(path.name for path in tmp_path.iterdir()) == ['run.txt']
+    remove_bag(bag)  # nothing there: nothing to do
 
 
 def test_overwrite_never_replaces_what_is_not_a_bag(tmp_path: Path) -> None:

@@ -52,6 +52,7 @@ from fmcw_radar.core.io import messages
 from fmcw_radar.core.io.mcap_integrity import (
     CrcMcapWriter,
     DamagedChunk,
+    DamagedSummaryError,
     McapChunks,
     McapIntegrityError,
 )
@@ -385,6 +386,10 @@ class BagReader:
             if cut is not None:
                 raise BagError(f'cannot open bag: {cut[0]} ({detail})', path=self.path,
                                topic=cut[1], index=cut[2]) from None
+            damaged = _damaged_summary(self.path)
+            if damaged is not None:
+                raise BagError(f'cannot open bag: {damaged} ({detail})', path=self.path) \
+                    from None
             raise BagError(f'cannot open bag (truncated, corrupt or not a rosbag2 bag): '
                            f'{detail}', path=self.path) from None
         self._connections = list(self._reader.connections)
@@ -620,6 +625,19 @@ class BagReader:
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  traceback: TracebackType | None) -> None:
         self.close()
+
+
+def _damaged_summary(path: Path) -> str | None:
+    """Why the summary of an MCAP file of the bag cannot be trusted (its CRC), or None."""
+    files = sorted(path.glob('*.mcap')) if path.is_dir() else [path]
+    for file in files:
+        try:
+            McapChunks(file)
+        except DamagedSummaryError as error:
+            return f'{file.name}: {error}'
+        except (McapIntegrityError, OSError):
+            continue
+    return None
 
 
 def _chunked_files(reader: Reader) -> list[McapChunks] | None:

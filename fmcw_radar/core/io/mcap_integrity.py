@@ -63,6 +63,10 @@ class McapIntegrityError(ValueError):
     """An MCAP file whose framing or summary cannot be trusted (not one damaged chunk)."""
 
 
+class DamagedSummaryError(McapIntegrityError):
+    """The summary fails its CRC: the chunk index and counts cannot be trusted."""
+
+
 class _ChunkError(Exception):
     """Why one chunk cannot be used (internal: becomes a :class:`DamagedChunk`)."""
 
@@ -294,7 +298,7 @@ class McapChunks:
             footer_start = self.size - _FOOTER_BYTES
             if summary_crc and summary_crc != _summary_crc(stream, summary_start,
                                                            summary_offset_start, footer_start):
-                raise McapIntegrityError('summary CRC mismatch: the chunk index is damaged')
+                raise DamagedSummaryError('summary CRC mismatch: the chunk index is damaged')
             if summary_start:
                 if footer_start - summary_start > MAX_SUMMARY_BYTES:
                     raise McapIntegrityError(f'summary of {footer_start - summary_start} bytes '
@@ -458,5 +462,5 @@ class McapChunks:
             yield item[0], order, 1, position, item
 
 
-__all__ = ['MAX_CHUNK_BYTES', 'ChunkEntry', 'CrcMcapWriter', 'DamagedChunk', 'McapChunks',
-           'McapIntegrityError', 'seal_summary']
+__all__ = ['MAX_CHUNK_BYTES', 'ChunkEntry', 'CrcMcapWriter', 'DamagedChunk',
+           'DamagedSummaryError', 'McapChunks', 'McapIntegrityError', 'seal_summary']
