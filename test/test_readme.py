@@ -25,6 +25,8 @@ from pathlib import Path
 import pytest
 from conftest import REPO_ROOT
 
+from fmcw_radar.cli.supervisor import ProcessGroup
+
 rclpy = pytest.importorskip('rclpy')
 
 from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
@@ -89,30 +91,23 @@ def test_every_fmcw_radar_and_python_command_runs(tmp_path: Path) -> None:
     (tmp_path / 'config').symlink_to(REPO_ROOT / 'config')
     env = dict(os.environ, PYTHONPATH=str(REPO_ROOT), PYTHONUNBUFFERED='1')
     ran = []
-    for words in commands:
-        if needs_hardware(words):
-            continue
-        module = 'fmcw_radar' if words[0] == 'fmcw-radar' else words[2]
-        arguments = words[1:] if words[0] == 'fmcw-radar' else words[3:]
-        argv = [sys.executable, '-m', module, *arguments]
-        log = tmp_path / f'command_{len(ran)}.log'
-        with log.open('w') as output:
-            process = subprocess.Popen(argv, cwd=tmp_path, env=env, stdout=output,
-                                       stderr=subprocess.STDOUT, start_new_session=True)
-            try:
-                if runs_until_interrupted(words):
-                    with pytest.raises(subprocess.TimeoutExpired):
-                        process.wait(RUN_BEFORE_SIGINT_S)  # still running: no start-up error
-                    process.send_signal(signal.SIGINT)
-                status = process.wait(300)
-            finally:
-                if process.poll() is None:
-                    os.killpg(process.pid, signal.SIGKILL)
-                    process.wait()
-        text = log.read_text()
-        assert status == 0, f'{shlex.join(words)} exited {status}:\n{text[-3000:]}'
-        assert 'Traceback' not in text, f'{shlex.join(words)}:\n{text[-3000:]}'
-        ran.append(shlex.join(words))
+    with ProcessGroup(tmp_path / 'logs', env=env, cwd=tmp_path) as group:
+        for words in commands:
+            if needs_hardware(words):
+                continue
+            module = 'fmcw_radar' if words[0] == 'fmcw-radar' else words[2]
+            arguments = words[1:] if words[0] == 'fmcw-radar' else words[3:]
+            child = group.start(f'command_{len(ran)}', [sys.executable, '-m', module,
+                                                        *arguments])
+            if runs_until_interrupted(words):
+                with pytest.raises(subprocess.TimeoutExpired):
+                    child.wait(RUN_BEFORE_SIGINT_S)   # still running: no start-up error
+                child.signal(signal.SIGINT)           # Ctrl-C
+            status = child.wait(300)
+            text = child.output()
+            assert status == 0, f'{shlex.join(words)} exited {status}:\n{text[-3000:]}'
+            assert 'Traceback' not in text, f'{shlex.join(words)}:\n{text[-3000:]}'
+            ran.append(shlex.join(words))
     assert any(w.startswith('python -m fmcw_radar.nodes.') for w in ran), ran
 
 

@@ -53,7 +53,11 @@ SHUTDOWN_ERRORS = ('Traceback', 'KeyboardInterrupt', 'context is invalid', 'Fail
 
 class Pipeline:
     """driver_node (simulator), imaging_node and tracking_node in one namespace and one
-    process group, as ``ros2 launch`` or three terminal commands sharing a shell start them."""
+    process group, as ``ros2 launch`` or three terminal commands sharing a shell start them.
+
+    Not ``cli.supervisor.ProcessGroup``: that starts each child in a session of its own, and
+    this test needs the three in one group, to signal them as a terminal does.
+    """
 
     def __init__(self, colcon_install: Path, env: dict[str, str], folder: Path) -> None:
         radar = write_tiny_radar(folder)
