@@ -31,6 +31,13 @@ from fmcw_radar.core.offline.motion_accuracy import (
     table2_scenario,
     track_scenario,
 )
+from fmcw_radar.core.offline.periodic_accuracy import (
+    first_full_window,
+    nearest_range_m,
+    radar_of,
+    track_periodic,
+    vital_cases,
+)
 from fmcw_radar.core.simulation import (
     Noise,
     Reflector,
@@ -47,6 +54,7 @@ from fmcw_radar.core.tracking import (
     single_bin_dft,
     unwrap_from,
 )
+from fmcw_radar.core.tracking.periodic import PeriodicMotion, vital_signs
 
 COMMAND = 'python -m bench.run_all --only tracking'
 INTERFERER = (Reflector(range_m=3.2, amplitude=0.5),)
@@ -254,6 +262,68 @@ def vibration() -> dict[str, float]:
             'tracking.vibration_atan2_max_error_mm': float(np.max(np.abs(plain))) * 1e3}
 
 
+# ---- periodic motion (vibration, breathing, heart rate) ------------------------------------
+def periodic_accuracy(quick: bool) -> tuple[list[list], dict[str, float]]:
+    """The issue's periodic-motion scenes through the tracker and the estimator (the same
+    runner and scenes as test/test_tracking_periodic.py): rows and figures."""
+    params = TrackingParams()
+    window = params.periodic_window_s
+    rows: list[list] = []
+    figures: dict[str, float] = {}
+    for amplitude, frequency, tag in ((2e-3, 1.0, '2mm_1hz'), (0.5e-3, 7.0, '0p5mm_7hz')):
+        target = Target(range_m=1.5, vibration=Vibration(amplitude_m=amplitude,
+                                                         frequency_hz=frequency))
+        last = track_periodic('bgt24_24ghz', target, window + 4.0, 4,
+                              TrackingParams(initial_ranges_m=(1.5,)))[-1]
+        errors = (100 * abs(last.dominant_frequency_hz / frequency - 1),
+                  100 * abs(last.peak_to_peak_m / (2 * amplitude) - 1),
+                  100 * abs(last.rms_m / (amplitude / np.sqrt(2)) - 1))
+        for name, value in zip(('frequency', 'peak_to_peak', 'rms'), errors, strict=True):
+            figures[f'tracking.periodic_{tag}_{name}_error_percent'] = value
+        rows.append([f'{amplitude * 1e3:g} mm at {frequency:g} Hz, 24 GHz, 1.5 m',
+                     f'{errors[0]:.3f} %', f'{errors[1]:.2f} %', f'{errors[2]:.2f} %', '', ''])
+    for radar in ('bgt24_24ghz', '60ghz'):
+        cases = vital_cases(1 if quick else 3, 21 if radar == '60ghz' else 22,
+                            nearest_range_m(radar), window)
+        worst_b = worst_h = 0.0
+        for index, case in enumerate(cases):
+            estimates = track_periodic(radar_of(radar), case.target(), 3.0 + window + 1.5,
+                                       30 + index, params)
+            last = first_full_window(estimates, window)
+            rates = vital_signs(last, params.vital_min_confidence) if last else None
+            breathing_error = abs(rates[0] - case.breathing_hz) * 60 if rates else np.inf
+            heart_error = abs(rates[2] - case.heart_hz) * 60 if rates and np.isfinite(
+                rates[2]) else np.inf
+            worst_b, worst_h = max(worst_b, breathing_error), max(worst_h, heart_error)
+            rows.append([f'person at {case.range_m:.2f} m, breathing {case.breathing_hz * 60:.1f}'
+                         f' /min, heart {case.heart_hz * 60:.1f} /min '
+                         f'({case.heart_amplitude_m * 1e3:.2f} mm), {radar}', '', '', '',
+                         f'{breathing_error:.3f}', f'{heart_error:.3f}'])
+        figures[f'tracking.periodic_breathing_max_error_bpm_{radar}'] = worst_b
+        figures[f'tracking.periodic_heart_max_error_bpm_{radar}'] = worst_h
+    return rows, figures
+
+
+def periodic_cost(seconds: float = 120.0) -> dict[str, float]:
+    """Cost of the periodic-motion estimator per track and second of data: a breathing
+    displacement fed frame by frame at the 24 GHz preset's rate (64 chirps every 0.256 s) and
+    at 60 GHz with 16 chirps every 50 ms, estimates every second over 20 s."""
+    figures = {}
+    for tag, chirps, period, spacing in (('24ghz', 64, 0.256, 4e-3),
+                                         ('60ghz', 16, 0.05, 60e-6)):
+        frames = int(seconds / period)
+        times = (np.arange(frames)[:, None] * period + np.arange(chirps) * spacing)
+        values = 2e-3 * np.sin(2 * np.pi * 0.25 * times) + 0.3e-3 * np.sin(
+            2 * np.pi * 1.2 * times)
+        estimator = PeriodicMotion()
+        start = time.perf_counter()
+        for index in range(frames):
+            estimator.add(times[index], values[index])
+        figures[f'tracking.periodic_ms_per_track_second_{tag}'] = \
+            (time.perf_counter() - start) / seconds * 1e3
+    return figures
+
+
 def stage_timings(frame_samples: np.ndarray) -> tuple[float, float]:
     """Median seconds of the single-bin DFT at 3 bins and of a full real FFT, same chirps."""
     window = np.hanning(frame_samples.shape[-1])
@@ -284,6 +354,10 @@ def run(context: BenchContext) -> Section:
         'tracking.fft_peak_chirps_per_s': chirps / fft_latency,
         'tracking.speed_vs_fft_peak': fft_latency / latency,
     })
+    periodic_rows, periodic_figures = periodic_accuracy(context.quick)
+    figures.update(periodic_figures)
+    figures.update(periodic_cost(30.0 if context.quick else 120.0))
+    figures['tracking.ms_per_track_second'] = latency / sim.config.frame_period_s * 1e3
     if not context.quick:
         figures.update(velocity_profile())
         figures.update(bin_change())
@@ -342,5 +416,19 @@ def run(context: BenchContext) -> Section:
         'paper\'s 500 mm range. Five-phase velocity: against the truth\'s mean over the same '
         '0.3 s window, at its centre.', accuracy,
         markdown_table(['other scenes', 'value'], extra) if extra else '',
+        'Periodic motion (`core/tracking/periodic.py`, 20 s window, updated every second; '
+        'the scenes and runner of `core/offline/periodic_accuracy.py`, as the tests): '
+        'vibrations against the true frequency, peak-to-peak 2A and RMS A / sqrt 2 after one '
+        'window (issue thresholds 1 % and 5 %); persons (breathing 4 mm, a 0.2-0.5 mm '
+        'heartbeat, seeded) against the true rates after one window (thresholds 1 and 3 per '
+        'minute; 24 GHz from 1 m: its 1 m range bins put 0.5 m next to DC):',
+        markdown_table(['scene', 'frequency error', 'peak-to-peak error', 'RMS error',
+                        'breathing error /min', 'heart error /min'], periodic_rows),
+        'Cost per track and second of data (one thread): the tracker (24 GHz, one channel) '
+        f'{figures["tracking.ms_per_track_second"]:.2f} ms; the periodic-motion estimator '
+        f'{figures["tracking.periodic_ms_per_track_second_24ghz"]:.3f} ms at 250 chirps/s '
+        '(24 GHz), '
+        f'{figures["tracking.periodic_ms_per_track_second_60ghz"]:.3f} ms at 320 chirps/s '
+        '(60 GHz, 16 chirps every 50 ms).',
     ])
     return Section('Tracking (ETBF)', body, COMMAND, figures, order=40)

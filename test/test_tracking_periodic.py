@@ -4,19 +4,23 @@ the issue's thresholds."""
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
-from fmcw_radar.core.config import load_radar_config
-from fmcw_radar.core.simulation import Noise, Reflector, Scenario, Simulator, Target, Vibration
-from fmcw_radar.core.tracking import Tracker, TrackingParams
+from fmcw_radar.core.offline.periodic_accuracy import (
+    first_full_window,
+    nearest_range_m,
+    radar_of,
+    track_periodic,
+    vital_cases,
+)
+from fmcw_radar.core.simulation import Target, Vibration
+from fmcw_radar.core.tracking import TrackingParams
 from fmcw_radar.core.tracking.periodic import (
     HARMONICS,
     PeriodicMotion,
-    PeriodicTracks,
     estimate_periodic,
+    vital_signs,
 )
 
 WINDOW_S = 20.0
@@ -94,31 +98,14 @@ def test_estimator_memory_is_bounded() -> None:
 
 
 # ---- through the tracker ---------------------------------------------------------------------
-def _run(radar, target: Target, seconds: float, seed: int, params: TrackingParams) -> list:
-    # The motion paper's noise (-20 dBW per sample) at 24 GHz, 30 dB per chirp at 60 GHz.
-    noise = Noise(power_dbw=-20.0) if radar == 'bgt24_24ghz' else Noise(snr_db=30.0)
-    scenario = Scenario(radar=radar, duration_s=seconds, seed=seed, noise=noise,
-                        targets=(target,), clutter=(Reflector(range_m=target.range_m + 1.7,
-                                                              amplitude=0.5),))
-    sim = Simulator(scenario)
-    tracker = Tracker(sim.config, params)
-    periodic = PeriodicTracks(params, tracker.channels[0])
-    assert params.periodic_window_s == WINDOW_S
-    estimates = []
-    for index in range(sim.num_frames):
-        made = periodic.add(tracker.update(sim.frame(index)))
-        if 0 in made:
-            estimates.append(made[0])
-    return estimates
-
-
 @pytest.mark.parametrize('amplitude_m, frequency_hz', [(2e-3, 1.0), (0.5e-3, 7.0)])
 def test_vibration_frequency_and_amplitude_24ghz(amplitude_m: float, frequency_hz: float
                                                  ) -> None:
     target = Target(range_m=1.5, vibration=Vibration(amplitude_m=amplitude_m,
                                                      frequency_hz=frequency_hz))
-    estimates = _run('bgt24_24ghz', target, WINDOW_S + 4.0, 4,
-                     TrackingParams(initial_ranges_m=(1.5,)))
+    params = TrackingParams(initial_ranges_m=(1.5,))
+    assert params.periodic_window_s == WINDOW_S
+    estimates = track_periodic('bgt24_24ghz', target, WINDOW_S + 4.0, 4, params)
     last = estimates[-1]
     assert last.window_s >= WINDOW_S - 0.1
     assert last.dominant_frequency_hz == pytest.approx(frequency_hz, rel=0.01)
@@ -126,47 +113,17 @@ def test_vibration_frequency_and_amplitude_24ghz(amplitude_m: float, frequency_h
     assert last.rms_m == pytest.approx(amplitude_m / np.sqrt(2), rel=0.05)
 
 
-def _sixty_ghz():
-    """IWR6843-like 60 GHz profile with one TX and 16 chirps per 50 ms frame (cheap)."""
-    config = load_radar_config('iwr6843_60ghz')
-    return replace(config, profile=replace(config.profile, chirps_per_frame=16, tx_order=(0,)))
-
-
-def _vital_cases(count: int, seed: int, nearest_m: float = 0.5
-                 ) -> list[tuple[float, float, float, float]]:
-    """Seeded (range m, breathing Hz, heart Hz, heart amplitude m) in the issue's ranges
-    (from ``nearest_m`` to 1.5 m),
-    the heart at least 1.5 frequency resolutions from breathing harmonics 2..4 (closer, no
-    single window can tell them apart: docs/tracking.md)."""
-    rng = np.random.default_rng(seed)
-    cases = []
-    while len(cases) < count:
-        range_m, breathing, heart = rng.uniform(nearest_m, 1.5), rng.uniform(0.15, 0.5), \
-            rng.uniform(1.0, 1.7)
-        if np.min(np.abs(heart - breathing * np.arange(2, HARMONICS + 1))) < 1.5 / WINDOW_S:
-            continue
-        cases.append((range_m, breathing, heart, rng.uniform(0.2e-3, 0.5e-3)))
-    return cases
-
-
 @pytest.mark.parametrize('radar', ['bgt24_24ghz', '60ghz'])
 def test_breathing_and_heart_rate_after_one_window(radar: str) -> None:
-    config = _sixty_ghz() if radar == '60ghz' else radar
-    # The 24 GHz preset's range bins are 1 m wide (150 MHz): 0.5 m sits next to DC, below the
-    # first usable bin, so its cases start at 1 m.
-    nearest = 0.5 if radar == '60ghz' else 1.0
-    cases = _vital_cases(3, 21 if radar == '60ghz' else 22, nearest)
-    for index, (range_m, breathing, heart, heart_m) in enumerate(cases):
-        target = Target(range_m=range_m, vibration=Vibration(amplitude_m=4e-3,
-                                                             frequency_hz=breathing),
-                        extra_vibrations=(Vibration(amplitude_m=heart_m, frequency_hz=heart,
-                                                    phase_deg=40.0),))
-        estimates = _run(config, target, 3.0 + WINDOW_S + 1.5, 30 + index, TrackingParams())
-        full = [e for e in estimates if e.window_s >= WINDOW_S - 0.1]
-        assert full, (radar, index)
-        last = full[0]                                   # after one window
-        estimator = PeriodicMotion()
-        assert estimator.breathing_rate(last) is not None, last.breathing_confidence
-        assert estimator.heart_rate(last) is not None, last.heart_confidence
-        assert abs(last.breathing_rate_hz - breathing) * 60 < 1.0, (radar, index)
-        assert abs(last.heart_rate_hz - heart) * 60 < 3.0, (radar, index)
+    cases = vital_cases(3, 21 if radar == '60ghz' else 22, nearest_range_m(radar), WINDOW_S)
+    for index, case in enumerate(cases):
+        estimates = track_periodic(radar_of(radar), case.target(), 3.0 + WINDOW_S + 1.5,
+                                   30 + index, TrackingParams())
+        last = first_full_window(estimates, WINDOW_S)      # after one window
+        assert last is not None, (radar, index)
+        rates = vital_signs(last, TrackingParams().vital_min_confidence)
+        assert rates is not None, last.breathing_confidence
+        breathing, _, heart, _ = rates
+        assert np.isfinite(heart), last.heart_confidence
+        assert abs(breathing - case.breathing_hz) * 60 < 1.0, (radar, index)
+        assert abs(heart - case.heart_hz) * 60 < 3.0, (radar, index)

@@ -113,7 +113,8 @@ def _series(values: dict[int, float]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def read_tracks(path: str | os.PathLike[str]) -> dict[int, TrackSeries]:
-    """Every track of a bag (``/radar/displacement``, ``/radar/track_<k>/...``) by track id."""
+    """Every track of a bag (``/radar/displacement``, ``/radar/track_<k>/...``) by track id;
+    a track whose displacement topic holds no message is left out."""
     with BagReader(path) as reader:
         ids = [0] + sorted({int(t.split('/')[2].removeprefix('track_')) for t in reader.topics
                             if t.startswith('/radar/track_') and t.endswith('/displacement')})
@@ -139,6 +140,8 @@ def read_tracks(path: str | os.PathLike[str]) -> dict[int, TrackSeries]:
                     raise BagError(f'{type(message).__name__} is not a {name} message',
                                    path=reader.path, topic=topic, index=index)
                 values[name][msgs.stamp_ns(header.stamp)] = float(value)
+            if not values['displacement']:
+                continue      # the topic exists (publishers from start-up) but holds nothing
             stamps, displacement = _series(values['displacement'])
             _, segments = _series(segment_of)
             velocity_stamps, velocity = _series(values['velocity'])

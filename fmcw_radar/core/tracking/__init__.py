@@ -1,10 +1,14 @@
 """ETBF motion tracking (motion paper, REFERENCE.md part B): displacement, velocity and range.
 
-    from fmcw_radar.core.tracking import TrackingParams, Tracker, TrackOutput
+    from fmcw_radar.core.tracking import PeriodicTracks, TrackingParams, Tracker
     tracker = Tracker(config, TrackingParams(initial_ranges_m=(1.5,)))
+    periodic = PeriodicTracks(tracker.params, tracker.channels[0])  # vibration, vital signs
     for frame in frames:
-        for output in tracker.update(frame):   # one per track and tracked channel
+        outputs = tracker.update(frame)        # one per track and tracked channel
+        for output in outputs:
             output.displacement_m, output.velocity_mps, output.range_m, output.valid
+            output.segment, output.failure     # continuity segment, failed test (or None)
+        estimates = periodic.add(outputs)      # {track_id: PeriodicEstimate} when one is due
 
 Method, equations, conventions and parameters: docs/tracking.md.
 """
@@ -23,6 +27,12 @@ from fmcw_radar.core.tracking.ellipse import (
     model_shape,
 )
 from fmcw_radar.core.tracking.params import TrackingParams
+from fmcw_radar.core.tracking.periodic import (
+    PeriodicEstimate,
+    PeriodicMotion,
+    PeriodicTracks,
+    vital_signs,
+)
 from fmcw_radar.core.tracking.phase import (
     phase_to_displacement,
     unwrap_from,
@@ -31,6 +41,7 @@ from fmcw_radar.core.tracking.phase import (
     wrap,
 )
 from fmcw_radar.core.tracking.quality import TrackQuality, saturation_share
+from fmcw_radar.core.tracking.reasons import InvalidReason, ReasonTally
 from fmcw_radar.core.tracking.single_bin_dft import dirichlet_response, single_bin_dft
 from fmcw_radar.core.tracking.tracker import Tracker, TrackOutput
 
@@ -38,6 +49,11 @@ __all__ = [
     'Candidate',
     'Ellipse',
     'EllipseFitError',
+    'InvalidReason',
+    'PeriodicEstimate',
+    'PeriodicMotion',
+    'PeriodicTracks',
+    'ReasonTally',
     'TrackOutput',
     'TrackQuality',
     'Tracker',
@@ -54,6 +70,7 @@ __all__ = [
     'single_bin_dft',
     'unwrap_from',
     'unwrap_history',
+    'vital_signs',
     'window_velocity',
     'wrap',
 ]

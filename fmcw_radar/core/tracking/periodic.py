@@ -9,10 +9,10 @@ Method (per estimate, vectorised; the window holds ``window_s`` of one segment):
 2. Peak-to-peak (between the 0.5th and 99.5th percentiles: noise spikes do not widen it) and
    RMS of that detrended displacement (the line is fitted jointly with a sinusoid at the
    dominant frequency, so a window holding a fraction of a cycle does not tilt it).
-3. Hann-windowed spectrum zero-padded 8 times; the dominant frequency is the largest peak above
+3. Hann-windowed spectrum zero-padded 4 times; the dominant frequency is the largest peak above
    ``2 / window`` (slower than two cycles per window is trend), refined by a parabola through
    the log-magnitude of the peak and its neighbours (Gaussian interpolation; the bias with
-   Hann and 8x padding is far below 0.1 % of a bin).
+   Hann and 4x padding is far below 1 % of a bin).
 4. Breathing: the largest peak in 0.1-0.6 Hz. Its confidence is the share of the detrended
    signal's power in that peak's main lobe (0..1): near 1 for a breathing person, near 0 for a
    plate vibrating at 1 Hz or for noise.
@@ -45,7 +45,7 @@ HEART_BAND_HZ = (0.8, 3.0)
 HARMONICS = 4
 
 #: Zero padding of the spectrum (FFT length over the window's samples).
-PADDING = 8
+PADDING = 4
 
 #: Share of the window that must hold data before a first estimate.
 MIN_FILL = 0.5
@@ -279,6 +279,14 @@ def vital_signs(estimate: PeriodicEstimate, min_confidence: float
             float(heart), float(estimate.heart_confidence))
 
 
+def _least_squares(basis: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Coefficients of ``basis @ c ~ values`` by the normal equations (a handful of
+    well-conditioned columns: centred time, sinusoids over many cycles)."""
+    gram = basis.T @ basis
+    return np.linalg.solve(gram + 1e-12 * np.trace(gram) * np.eye(gram.shape[0]),
+                           basis.T @ values)
+
+
 def _detrend(values: np.ndarray, rate_hz: float, frequency_hz: float | None = None
              ) -> np.ndarray:
     """``values`` less their least-squares line, fitted jointly with a sinusoid at
@@ -290,7 +298,7 @@ def _detrend(values: np.ndarray, rate_hz: float, frequency_hz: float | None = No
         phase = 2 * np.pi * frequency_hz * t
         columns += [np.cos(phase), np.sin(phase)]
     basis = np.stack(columns, axis=1)
-    coefficients, *_ = np.linalg.lstsq(basis, values, rcond=None)
+    coefficients = _least_squares(basis, values)
     return values - basis[:, :2] @ coefficients[:2]
 
 
@@ -332,7 +340,7 @@ def _remove_harmonics(values: np.ndarray, rate_hz: float, fundamental_hz: float)
     orders = orders[orders * fundamental_hz < nyquist]
     phase = 2 * np.pi * fundamental_hz * np.outer(t, orders)
     basis = np.concatenate([np.cos(phase), np.sin(phase)], axis=1)
-    coefficients, *_ = np.linalg.lstsq(basis, values, rcond=None)
+    coefficients = _least_squares(basis, values)
     return values - basis @ coefficients
 
 
@@ -356,10 +364,11 @@ def estimate_periodic(values: np.ndarray, rate_hz: float, time_s: float = 0.0,
     """
     raw = np.asarray(values, dtype=float)
     window_s = raw.size / rate_hz
+    # The Hann window tapers the ends, so the spectrum needs only the plain line removed; the
+    # amplitudes use the line fitted jointly with the dominant sinusoid.
     frequencies, spectrum, step = _spectrum(_detrend(raw, rate_hz), rate_hz)
     dominant, _ = _peak(frequencies, spectrum, step, 2 / window_s, rate_hz / 2)
     values = _detrend(raw, rate_hz, dominant)
-    frequencies, spectrum, step = _spectrum(values, rate_hz)
     # Hann main lobe: +-2 resolution bins of the unpadded spectrum.
     half_width = int(round(2 * (1 / window_s) / step))
     total_power = float(np.sum(spectrum ** 2))

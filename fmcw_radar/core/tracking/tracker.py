@@ -12,7 +12,11 @@ Per frame and tracked channel (no Python loop over chirps or samples):
    neither refits nor bin changes make the displacement jump;
 4. displacement ``lambda / (4 pi) phi`` since the track started, range ``R0 + R'``, velocity over
    the window ``Delta t``;
-5. bin update per eq 22 with hysteresis, quality figures and the validity verdict.
+5. bin update per eq 22 with hysteresis, quality figures and the validity verdict (each
+   invalid output names the failed test, its value and limit: ``reasons.py``);
+6. continuity: a track reports only after ``settle_s`` of stable fit; a stretch without
+   valid samples too long to unwrap through starts a new segment (``TrackOutput.segment``),
+   whose displacement restarts at 0 (``channel_track.py``).
 
 Timing: the DFT phase of a chirp is ``2 pi tau (f0 + slope t_c)`` with ``t_c`` the centroid of
 the window over the ADC samples, so the wavelength is that of the RF frequency at ``t_c``. The
