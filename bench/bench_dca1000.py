@@ -26,6 +26,7 @@ a direct Ethernet link adds the NIC's interrupt cost but no sender in the same m
 from __future__ import annotations
 
 import multiprocessing
+import os
 import resource
 import statistics
 import time
@@ -178,6 +179,11 @@ def run(context: BenchContext) -> Section:
             figures['dca1000.cpu_s_per_100mb_88'] = round(result['cpu_s_per_100mb'], 3)
             figures['dca1000.latency_median_ms_88'] = round(result['latency_ms'], 3)
     figures['dca1000.zero_loss_mb_per_s'] = round(best, 1)
+    # What one core could carry if the receiver had it to itself: 100 MB per its CPU seconds.
+    cpu = min(row[6] for row in rows if row[6] > 0)
+    ceiling = 100.0 / cpu
+    figures['dca1000.cpu_ceiling_mb_per_s'] = round(ceiling, 1)
+    load = os.getloadavg()[0]
 
     stall_rows = []
     stall_frames = 60 if quick else 120
@@ -201,6 +207,11 @@ def run(context: BenchContext) -> Section:
         f'Highest rate with zero loss: **{best:.1f} MB/s** (goal >= 88, the card\'s maximum; '
         'aim 150). Latency = last packet of a frame received -> `on_frame` called. '
         + stamp_note,
+        '',
+        f'CPU ceiling of the receive path (100 MB / its CPU seconds per 100 MB, the lowest '
+        f'row): **{ceiling:.0f} MB/s** on one core it has to itself; the load average was '
+        f'{load:.1f} on {os.cpu_count()} CPUs during this run, and losses above come from the '
+        'receiver (or the sender) not being scheduled for longer than the socket buffer lasts.',
         '',
         '50 ms consumer stall every 20th frame at 30 frames/s (the callback runs on the '
         'receive thread, so the socket buffer must hold the stream meanwhile: 50 ms is 665 kB '
