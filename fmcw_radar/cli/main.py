@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from fmcw_radar import __version__
 from fmcw_radar.cli import commands
 from fmcw_radar.core.config import ConfigError
+from fmcw_radar.core.io import BagError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -39,6 +40,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ConfigError as error:
         print(f'error: {error}', file=sys.stderr)
         return 2
+    except BagError as error:  # a bag a command did not handle itself (e.g. demo's own)
+        print(f'error: {error}', file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         return 130
 
