@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 from test_import_dca1000 import ISK_CFG, cfg_text
@@ -207,3 +209,111 @@ def test_absurd_byte_counts_never_move_the_stream_but_a_restart_resyncs() -> Non
                                                          (frame.index + 1) * FRAME]
                           for frame in epoch1)
     assert epoch1[-1].index == 11
+
+
+# ---- the radar CLI's replies (a scripted port, no pty) -----------------------------------------
+class ScriptedPort:
+    """A pyserial stand-in answering each written line from a table."""
+
+    def __init__(self, replies: dict[str, bytes], endless: bytes = b'') -> None:
+        self.replies = replies
+        self.endless = endless
+        self.pending = b''
+        self.in_waiting = 0
+
+    def reset_input_buffer(self) -> None:
+        self.pending = b''
+
+    def write(self, data: bytes) -> int:
+        self.pending += self.replies.get(data.decode().strip(), b'')
+        return len(data)
+
+    def read(self, size: int) -> bytes:
+        if self.endless:
+            return self.endless * (size // len(self.endless) + 1)
+        chunk, self.pending = self.pending[:size], self.pending[size:]
+        return chunk
+
+    def close(self) -> None:
+        pass
+
+
+def cli_with(port: ScriptedPort):
+    from fmcw_radar.core.device.mmwave_cli import MmwaveCli
+    events: list[tuple[str, str]] = []
+    cli = MmwaveCli('scripted', timeout_s=0.2, on_event=lambda *e: events.append(e),
+                    open_port=lambda *a, **k: port)
+    cli.open()
+    return cli, events
+
+
+def test_cli_replies_warnings_errors_and_silence() -> None:
+    from fmcw_radar.core.device.mmwave_cli import CliError
+    prompt = b'mmwDemo:/>'
+    port = ScriptedPort({
+        'sensorStop': b'sensorStop\n\rIgnored: Sensor is already stopped\n\rDone\n\r' + prompt,
+        'guiMonitor -1 1': b'guiMonitor -1 1\n\rDebug: something\n\rSkipped: x\n\rDone\n\r'
+                           + prompt,
+        'frameCfg 0 2 8 0 0.1 1 0': b'frameCfg 0 2 8 0 0.1 1 0\n\rError -2: frame too short'
+                                    b'\n\r' + prompt,
+        'channelCfg 15 7 0': b'channelCfg 15 7 0\n\r' + prompt,          # no Done
+    })
+    cli, events = cli_with(port)
+    assert cli.command('sensorStop') == ['Ignored: Sensor is already stopped']
+    assert cli.command('guiMonitor -1 1', line=9) == ['Debug: something', 'Skipped: x']
+    assert [level for level, _ in events] == ['warn'] * 3
+    assert cli.warnings[1] == 'line 9: guiMonitor -1 1: Debug: something'
+    with pytest.raises(CliError, match="refused line 12: 'frameCfg 0 2 8 0 0.1 1 0': Error -2"):
+        cli.command('frameCfg 0 2 8 0 0.1 1 0', line=12)
+    with pytest.raises(CliError, match=r'\(nothing but the prompt\)|refused') as caught:
+        cli.command('channelCfg 15 7 0')
+    assert caught.value.permanent
+    with pytest.raises(CliError, match="no reply to 'sensorStart' within 0.2 s") as caught:
+        cli.command('sensorStart', timeout_s=0.2)
+    assert not caught.value.permanent
+
+
+def test_a_cli_port_that_never_stops_talking_is_bounded() -> None:
+    from fmcw_radar.core.device.mmwave_cli import MAX_REPLY_BYTES, CliError
+    cli, _ = cli_with(ScriptedPort({}, endless=b'noise ' * 2000))
+    started = time.monotonic()
+    with pytest.raises(CliError) as caught:      # refused (no Done) once 64 KiB were read
+        cli.command('sensorStop')
+    assert time.monotonic() - started < 5
+    assert len(str(caught.value)) < 2 * MAX_REPLY_BYTES
+
+
+# ---- the card's command link against a scripted peer ---------------------------------------------
+def test_card_skips_stale_acks_and_reports_async_errors_while_waiting() -> None:
+    import socket
+    import threading
+
+    from fmcw_radar.core.device.dca1000_card import Dca1000Card
+    peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    peer.bind(('127.0.0.31', 0))
+    port = peer.getsockname()[1]
+    errors: list[int] = []
+    card = Dca1000Card('127.0.0.1', '127.0.0.31', port, timeout_s=0.5,
+                       on_system_error=lambda status, meanings: errors.append(status))
+    try:
+        card.open()
+    except Exception:                       # the port is taken on 127.0.0.1: pick another
+        peer.close()
+        pytest.skip('port in use on 127.0.0.1')
+
+    def answer() -> None:
+        data, sender = peer.recvfrom(64)
+        peer.sendto(encode_ack(Command.RECORD_STOP, 0), sender)          # stale
+        peer.sendto(b'garbage', sender)
+        peer.sendto(encode_ack(Command.SYSTEM_ERROR, 0x200), sender)      # unasked
+        peer.sendto(encode_ack(decode_command(data)[0], 0), sender)       # the real ack
+
+    thread = threading.Thread(target=answer)
+    thread.start()
+    try:
+        assert card.command(Command.RECORD_START) == 0
+    finally:
+        thread.join(2)
+        card.close()
+        peer.close()
+    assert errors == [0x200] and card.system_errors == 1 and card.bad_acks == 2
