@@ -161,6 +161,12 @@ class Dca1000FrameSource:
         Frames in the stamp estimator's window.
     ring_frames : int
         Frames the reassembly holds at once.
+    packet_delay_us : float
+        Inter-packet delay configured on the card (5-500 us; 25 us: about 59 MB/s).
+    cli_baud, cli_timeout_s, start_timeout_s : int, float, float
+        CLI baud rate, wait for one reply, wait for the reply to ``sensorStart``.
+    card_timeout_s, card_attempts : float, int
+        Wait for one ack, sends of a command before the start-up fails.
     retry : Backoff, optional
         Try a failed start-up again after these delays (a card not powered yet, a CLI port
         busy after power-up), and start again when the stream stalls; a refused ``.cfg`` line
