@@ -1,5 +1,7 @@
-"""Serial wire protocol: frame layout and encoder, the resynchronising decoder, fault injection,
-the device emulator and the serial frame source (docs/serial-protocol.md)."""
+"""Wire formats: this package's serial protocol (frame layout and encoder, the resynchronising
+decoder, fault injection; docs/serial-protocol.md), and TI's: the DCA1000EVM's UDP packets and
+sample layout (:mod:`.dca1000`) and the mmWave CLI ``.cfg`` (:mod:`.mmwave_cfg`), shared by
+``fmcw-radar import`` and the live ``dca1000`` source."""
 
 from fmcw_radar.core.protocol.decoder import DecodedFrame, DecoderStats, StreamDecoder
 from fmcw_radar.core.protocol.wire import (
