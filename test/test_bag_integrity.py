@@ -125,6 +125,25 @@ def test_rosbags_still_reads_our_bags(simulated: Path) -> None:
     assert msgs.stamp_ns(image.header.stamp) == ours[5].stamp_ns
 
 
+def test_chunk_reader_yields_what_rosbags_yields(simulated: Path, tmp_path: Path) -> None:
+    """Reading chunk by chunk gives the same messages in the same order as rosbags: three
+    topics, log times out of order across chunks (merged by time), ties included."""
+    out = tmp_path / 'shuffled'
+    rng = np.random.default_rng(3)
+    with BagWriter(out) as bag:
+        for index in range(8000):
+            stamp = int(rng.integers(0, 400)) * 1_000_000 + (index // 1000) * 50_000_000
+            bag.write_message(f'/topic_{index % 3}', msgs.STRING, stamp,
+                              msgs.string_message(f'{index:05d}' * 80))
+    assert len(McapChunks(mcap_file(out)).chunks) >= 3
+    with Reader(out) as reader:
+        theirs = [(connection.topic, stamp, bytes(data))
+                  for connection, stamp, data in reader.messages()]
+    with BagReader(out) as reader:
+        ours = [(topic, stamp, bytes(data)) for topic, _, stamp, data in reader.raw_messages()]
+    assert len(ours) == 8000 and ours == theirs
+
+
 def test_sealing_refuses_an_unfinished_file(tmp_path: Path, simulated: Path) -> None:
     cut = tmp_path / 'cut.mcap'
     cut.write_bytes(mcap_file(simulated).read_bytes()[:100_000])
