@@ -495,3 +495,27 @@ def test_with_retry_a_refused_cfg_line_still_ends_the_source(tmp_path: Path) -> 
     loop = failed_start(tmp_path, faults=Dca1000Faults(cli_error='channelCfg'),
                         source_options={'retry': Backoff(0.05, 0.2)})
     assert 'refused line' in loop.source.finished and loop.source.failed_sessions == 0
+
+
+def test_capture_marks_zero_filled_frames_in_the_bag(tmp_path: Path, capsys) -> None:
+    from fmcw_radar.cli.main import main
+    from fmcw_radar.core.io import BagReader, read_frames
+    from fmcw_radar.core.io.bag import TOPIC_FRAMES_INCOMPLETE
+    loop = Loopback(tmp_path, max_frames=None, faults=Dca1000Faults(drop=0.02, seed=8))
+    loop.emulator.start()
+    try:
+        status = main(['capture', '--source', 'dca1000', '--cfg', str(loop.cfg_path),
+                       '--cli-port', loop.emulator.cli_path, '--host-ip', '127.0.0.1',
+                       '--fpga-ip', loop.card_ip, '--config-port', str(loop.config_port),
+                       '--data-port', str(loop.data_port), '--frames', '25',
+                       '--publish-incomplete', '--quiet', '--out', str(tmp_path / 'bag')])
+    finally:
+        loop.emulator.close()
+    assert status == 0 and 'zero-filled' in capsys.readouterr().out
+    written = [frame for _, frame in read_frames(tmp_path / 'bag')]
+    with BagReader(tmp_path / 'bag') as reader:
+        marked = {stamp for _, _, stamp, _ in reader.raw_messages([TOPIC_FRAMES_INCOMPLETE])}
+    reference = {frame.samples.tobytes() for frame in imported(loop)}
+    zero_filled = {frame.stamp_ns for frame in written if frame.samples.tobytes() not in reference}
+    assert zero_filled and marked == zero_filled
+    assert len(written) - len(zero_filled) == 25          # --frames counts complete ones

@@ -69,6 +69,8 @@ def settings_from_args(args: argparse.Namespace) -> DriverSettings:
 
 def _run(args: argparse.Namespace) -> int:
     from fmcw_radar.core.io import BagWriter
+    from fmcw_radar.core.io import messages as bag_messages
+    from fmcw_radar.core.io.bag import TOPIC_FRAMES_INCOMPLETE
 
     if args.frames is not None and args.frames < 1:
         raise ConfigError('frames', args.frames, 'a positive number of frames')
@@ -124,6 +126,10 @@ def _run(args: argparse.Namespace) -> int:
                     continue
                 written += 1
                 complete += frame.missing_bytes == 0
+                if frame.missing_bytes:       # marked as driver_node marks it on ROS
+                    bag.write_message(TOPIC_FRAMES_INCOMPLETE, bag_messages.HEADER,
+                                      frame.stamp_ns,
+                                      bag_messages.header(frame.stamp_ns, settings.frame_id))
         finally:
             source.stop()
             if written == 0:

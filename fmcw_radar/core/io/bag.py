@@ -61,6 +61,8 @@ from fmcw_radar.core.io.messages import MAX_MESSAGE_BYTES, MessageError
 
 TOPIC_FRAMES = '/radar/frames'
 TOPIC_CONFIG = '/radar/config'
+#: Headers of the frames written zero-filled (bytes never arrived; dca1000 publish_incomplete).
+TOPIC_FRAMES_INCOMPLETE = '/radar/frames_incomplete'
 TOPIC_TRUTH_TARGETS = '/radar/truth/targets'
 TOPIC_TRUTH_CHIRP_RANGES = '/radar/truth/chirp_ranges'
 
@@ -698,6 +700,7 @@ def read_frames(path: str | os.PathLike[str], config: RadarConfig | None = None,
 
 __all__ = [
     'BAG_VERSION', 'QOS_DEFAULT', 'QOS_LATCHED', 'STORAGES', 'TOPIC_CONFIG', 'TOPIC_FRAMES',
+    'TOPIC_FRAMES_INCOMPLETE',
     'TOPIC_TRUTH_CHIRP_RANGES', 'TOPIC_TRUTH_TARGETS', 'BagDamageError', 'BagError',
     'BagReader', 'BagWriter', 'qos_profile', 'read_frames', 'remove_bag', 'staging_path',
 ]
