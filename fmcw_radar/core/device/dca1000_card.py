@@ -267,10 +267,13 @@ class Dca1000Card:
         self.recording = True
 
     def stop_record(self) -> bool:
-        """RECORD_STOP; False (and a message) when the card did not acknowledge it."""
+        """RECORD_STOP; False (and a message) when the card did not acknowledge it or refused."""
         try:
-            self.command(Command.RECORD_STOP, check=False)
-            return True
+            status = self.command(Command.RECORD_STOP, check=False)
+            if status:
+                self.on_event('warn', f'DCA1000 {self.fpga_ip}: RECORD_STOP answered status '
+                              f'{status} (it was not recording?)')
+            return status == 0
         except CardError as error:
             self.on_event('warn', f'RECORD_STOP: {error}')
             return False
