@@ -1,6 +1,8 @@
 """``fmcw-radar demo --out DIR [--duration 10]``: the pipeline on the simulator (``make demo``).
 
-The ROS pipeline, as a robot runs it, for about ``--duration`` seconds:
+The ROS pipeline, as a robot runs it, for about ``--duration`` seconds of recorded radar data
+(counted once the driver streams and the recorder records its frames, from their logs, so a
+slow start on a busy machine does not shorten it):
 
 1. ``fmcw-radar record`` records ``/radar/*`` into ``DIR/recorded`` (MCAP);
 2. ``imaging_node`` and ``tracking_node`` start in namespace ``/radar``;
@@ -58,6 +60,11 @@ OTHER_OUTPUTS = ('plots', 'logs', 'summary.txt', 'scenario.yaml')
 OUTPUTS = BAG_OUTPUTS + OTHER_OUTPUTS
 #: Seconds given to the nodes to come up before the driver starts.
 STARTUP_S = 2.0
+#: Longest wait for the driver to stream and the recorder to subscribe to its frames (their
+#: log lines); on a busy machine importing rclpy and numpy alone can take several seconds.
+STREAM_TIMEOUT_S = 60.0
+#: Seconds the consumers get, after the last frame of --duration, to process what they hold.
+DRAIN_S = 1.0
 
 
 def write_scene(out: Path) -> Path:
@@ -117,6 +124,20 @@ def driver_parameters(scenario_path: Path) -> dict[str, Any]:
     return {'source': 'simulator', 'simulator.scenario': str(scenario_path)}
 
 
+def wait_for_stream(driver: ManagedProcess, recorder: ManagedProcess,
+                    timeout_s: float = STREAM_TIMEOUT_S) -> bool:
+    """Wait until driver_node logs that it streams and the recorder that it records its
+    frames (True), or one of them exits, or ``timeout_s`` passes (False)."""
+    frames = f'{NAMESPACE}/frames'
+    markers = ((driver, f' on {frames} '), (recorder, f'recording {frames} '))
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and driver.alive() and recorder.alive():
+        if all(marker in child.output() for child, marker in markers):
+            return True
+        time.sleep(0.1)
+    return False
+
+
 def run_live(out: Path, scenario_path: Path, duration_s: float, group: ProcessGroup,
              notes: list[str]) -> Path | None:
     """Run the ROS pipeline; return the recorded bag (None when nothing usable came out)."""
@@ -132,13 +153,18 @@ def run_live(out: Path, scenario_path: Path, duration_s: float, group: ProcessGr
     driver = group.start('driver_node', node_command('driver_node',
                                                      driver_parameters(scenario_path)))
     children: tuple[ManagedProcess, ...] = (driver, imaging, tracking, recorder)
-    deadline = time.monotonic() + duration_s + STARTUP_S
+    # --duration counts seconds of recorded radar data: from the driver streaming and the
+    # recorder subscribed to its frames on.
+    if not wait_for_stream(driver, recorder):
+        notes.append(f'driver_node streaming and the recorder recording its frames were not '
+                     f'both logged within {STREAM_TIMEOUT_S:g} s (logs: {group.log_dir})')
+    deadline = time.monotonic() + duration_s
     while time.monotonic() < deadline and all(child.alive() for child in children):
         time.sleep(0.1)
     # Stop the source first, the consumers next (they finish the frames they hold), the
     # recorder last so that it keeps everything they published.
     group.stop(driver)
-    time.sleep(0.5)
+    time.sleep(DRAIN_S)
     for child in (imaging, tracking):
         group.stop(child)
     time.sleep(0.3)

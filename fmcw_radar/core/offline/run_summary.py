@@ -44,6 +44,8 @@ def track_lines(tracks: dict[int, evaluate.TrackSeries], truths: list[BagTruth],
     """One line per track: its span and, with a truth, the errors against its target."""
     lines = []
     for track_id, track in sorted(tracks.items()):
+        if track.times_s.size == 0:
+            continue        # its topics exist (published from start-up) but carry no sample
         error = evaluate.motion_error(track, truths, config.chirp_start_times_s,
                                       velocity_window_s=velocity_window_s) \
             if truths and config is not None else None
