@@ -233,7 +233,8 @@ def test_publisher_qos_on_the_graph_matches_the_docs(pipeline: Pipeline, cli: Cl
     namespace = pipeline.namespace
     topics = {'frames': 'driver_node', 'config': 'driver_node', 'points': 'imaging_node',
               'displacement': 'tracking_node', 'velocity': 'tracking_node',
-              'target_range': 'tracking_node', '/diagnostics': None}
+              'target_range': 'tracking_node', 'vibration': 'tracking_node',
+              'vital_signs': 'tracking_node', '/diagnostics': None}
 
     def offered(topic: str) -> list:
         full = topic if topic.startswith('/') else f'{namespace}/{topic}'

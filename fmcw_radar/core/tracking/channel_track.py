@@ -227,6 +227,7 @@ class ChannelTrack:
             failure = InvalidReason('ADC saturation', 100 * saturation,
                                     100 * p.max_saturation_share, 'above', '%',
                                     'share of samples at the rails')
+            self.phase[new] = np.nan             # clipped samples: their phases are not used
         elif fit is None or self.phase_origin is None or not np.all(np.isfinite(
                 self.phase[new])):
             failure = why or InvalidReason('ellipse fit', detail='no phase for these chirps')
