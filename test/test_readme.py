@@ -19,6 +19,7 @@ import shlex
 import signal
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -35,8 +36,8 @@ from rclpy.parameter import Parameter, get_parameter_value  # noqa: E402
 README = REPO_ROOT / 'README.md'
 NAMESPACE = '/radar'
 SHARE = '$(ros2 pkg prefix --share fmcw_radar)'
-#: Seconds a command that runs until Ctrl-C is given before SIGINT.
-RUN_BEFORE_SIGINT_S = 4.0
+#: Seconds a command that runs until Ctrl-C is given (a node: once it is up) before SIGINT.
+RUN_BEFORE_SIGINT_S = 3.0
 #: Nodes that subscribe the frames: the README must ask for the reliable subscription.
 FRAME_SUBSCRIBERS = {'imaging_node', 'tracking_node'}
 
@@ -85,7 +86,38 @@ def runs_until_interrupted(words: list[str]) -> bool:
     return words[1] in ('emulate', 'record') and '--duration' not in words
 
 
-def test_every_fmcw_radar_and_python_command_runs(tmp_path: Path) -> None:
+class GraphWatcher:
+    """A node of its own context that sees which nodes are up."""
+
+    def __init__(self) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('readme_watcher', context=self.context)
+
+    def wait_for_node(self, name: str, namespace: str, child, timeout_s: float = 60.0) -> bool:
+        """Whether node ``namespace/name`` appeared while ``child`` still ran."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline and child.alive():
+            if (name, namespace) in self.node.get_node_names_and_namespaces():
+                return True
+            time.sleep(0.1)
+        return False
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture()
+def graph() -> Iterator[GraphWatcher]:
+    watcher = GraphWatcher()
+    try:
+        yield watcher
+    finally:
+        watcher.close()
+
+
+def test_every_fmcw_radar_and_python_command_runs(tmp_path: Path, graph: GraphWatcher) -> None:
     commands = [w for w in fenced_commands() if command_kind(w) in ('fmcw-radar', 'python')]
     assert len(commands) >= 8, commands
     (tmp_path / 'config').symlink_to(REPO_ROOT / 'config')
@@ -100,6 +132,9 @@ def test_every_fmcw_radar_and_python_command_runs(tmp_path: Path) -> None:
             child = group.start(f'command_{len(ran)}', [sys.executable, '-m', module,
                                                         *arguments])
             if runs_until_interrupted(words):
+                if module.startswith('fmcw_radar.nodes.'):
+                    name = module.rsplit('.', 1)[1]
+                    assert graph.wait_for_node(name, NAMESPACE, child), group.logs()
                 with pytest.raises(subprocess.TimeoutExpired):
                     child.wait(RUN_BEFORE_SIGINT_S)   # still running: no start-up error
                 child.signal(signal.SIGINT)           # Ctrl-C
