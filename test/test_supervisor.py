@@ -71,13 +71,15 @@ def test_a_child_ignoring_sigint_and_sigterm_is_killed_with_its_helpers(tmp_path
 
 def test_leaving_the_block_stops_everything_and_exits_are_reported(tmp_path: Path) -> None:
     with ProcessGroup(tmp_path) as group:
-        sleeper = group.start('sleeper', python('import time; time.sleep(60)'))
+        sleeper = group.start('sleeper', python('import time; print("ready", flush=True); '
+                                                'time.sleep(60)'))
         failed = group.start('failed', python('import sys; print("bad input", file=sys.stderr);'
                                               ' sys.exit(2)'))
         assert failed.wait(20) == 2
         with pytest.raises(ProcessExitedError, match='failed exited with status 2'):
             group.check_alive()
         assert 'bad input' in group.logs()
+        wait_for_line(sleeper.log_path)     # interrupted in its sleep, not while starting up
     assert not sleeper.alive() and sleeper.returncode in CLEAN_EXIT
 
 
