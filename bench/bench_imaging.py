@@ -341,9 +341,14 @@ def dense_vs_adaptive_section(context: BenchContext) -> tuple[str, dict[str, Any
 EQUAL_ACCURACY_SEEDS = 20
 EQUAL_ACCURACY_REQUIRED = 19
 #: The swept iteration counts: (coarse, fine) for the adaptive grid, fine for the dense one.
-ADAPTIVE_SWEEP = tuple((coarse, fine) for coarse in (8, 15)
-                       for fine in (5, 10, 15, 20, 25, 30, 40, 60, 80))
-DENSE_SWEEP = (5, 8, 10, 12, 15, 20, 25, 30, 40, 60, 80)
+#: The coarse stage only has to pick the cells to refine: one or two iterations pick the same
+#: windows as eight for Table 2, so the sweep starts at one.
+FINE_SWEEP = (5, 10, 12, 14, 15, 16, 18, 20, 25, 30, 40, 60, 80)
+ADAPTIVE_SWEEP = tuple((coarse, fine) for coarse in (1, 2, 4, 8) for fine in FINE_SWEEP)
+DENSE_SWEEP = (5, 8, 10, 12, 14, 15, 16, 18, 20, 25, 30, 40, 60, 80)
+#: Adaptive iterations (coarse, fine) of the overhead floor: the angle stage with SAMV all but
+#: free (set-up, coarse CFAR, windows, gathers and detection), timed beside the others.
+FLOOR_ITERATIONS = (1, 1)
 
 
 def table2_points_resolved(angles: Any, grid: Any) -> int:
@@ -421,7 +426,10 @@ def equal_accuracy_section(context: BenchContext) -> tuple[str, dict[str, Any]]:
                              first_stable(dense_keys, counts))
     default_key = ('adaptive', (base.params.coarse_iterations, base.params.iterations))
     equal_iterations_key = ('dense', base.params.iterations)
-    timed = {default_key, equal_iterations_key}
+    floor_key = ('adaptive', FLOOR_ITERATIONS)
+    imagers[floor_key] = ImagingPipeline(config, ImagingParams(
+        coarse_iterations=FLOOR_ITERATIONS[0], iterations=FLOOR_ITERATIONS[1])).imager
+    timed = {default_key, equal_iterations_key, floor_key}
     for adaptive_candidates, dense_key in chosen.values():
         timed.update(adaptive_candidates)
         timed.update([dense_key] if dense_key is not None else [])
@@ -435,18 +443,41 @@ def equal_accuracy_section(context: BenchContext) -> tuple[str, dict[str, Any]]:
     for criterion, (adaptive_candidates, dense_key) in chosen.items():
         adaptive_key = min(adaptive_candidates, key=lambda key: times[key], default=None)
         if adaptive_key is None or dense_key is None:
-            summary.append([criterion, 'not reached in the sweep', '', '', '', ''])
+            summary.append([criterion, 'not reached in the sweep', '', '', '', '', ''])
             continue
         ratio = times[dense_key] / times[adaptive_key]
+        # Dense at the iterations it needs over the adaptive stage with SAMV all but free: the
+        # most any cut of the adaptive iterations could give.
+        floor_ratio = times[dense_key] / times[floor_key]
         summary.append([criterion, f'{adaptive_key[1][0]} + {adaptive_key[1][1]}',
-                        times[adaptive_key] * 1e3, dense_key[1], times[dense_key] * 1e3, ratio])
+                        times[adaptive_key] * 1e3, dense_key[1], times[dense_key] * 1e3, ratio,
+                        floor_ratio])
         suffix = '' if criterion == 'points' else '_dip'
         figures[f'imaging.equal_accuracy_ratio{suffix}'] = round(ratio, 2)
+        figures[f'imaging.equal_accuracy_floor_ratio{suffix}'] = round(floor_ratio, 2)
         figures[f'imaging.equal_accuracy_adaptive_iterations{suffix}'] = \
             f'{adaptive_key[1][0]}+{adaptive_key[1][1]}'
         figures[f'imaging.equal_accuracy_dense_iterations{suffix}'] = dense_key[1]
     equal_iterations = times[equal_iterations_key] / times[default_key]
     figures['imaging.equal_iterations_stage_ratio'] = round(equal_iterations, 2)
+    figures['imaging.adaptive_floor_ms'] = round(times[floor_key] * 1e3, 3)
+    budget = ''
+    adaptive_candidates, dense_key = chosen['points']
+    if adaptive_candidates and dense_key is not None:
+        adaptive_key = min(adaptive_candidates, key=lambda key: times[key])
+        rows, parts = angle_stage_budget(config, one_bin, adaptive_key[1], dense_key[1],
+                                         repeat=5 if context.quick else 21)
+        bound = parts['dense'] / parts['fixed']
+        figures['imaging.equal_accuracy_fixed_ms'] = round(parts['fixed'] * 1e3, 3)
+        figures['imaging.equal_accuracy_fixed_bound'] = round(bound, 2)
+        budget = ('\n\nWhere the time goes at the points criterion\'s counts (each piece '
+                  'timed alone, in turns, medians, ms; iteration = (run - set-up) / count):\n\n'
+                  + markdown_table(['piece', f'adaptive {adaptive_key[1][0]} + '
+                                    f'{adaptive_key[1][1]}', f'dense {dense_key[1]}'], rows)
+                  + f'\n\nThe adaptive fixed part alone is {parts["fixed"] * 1e3:.2f} ms: '
+                    f'dense / fixed = {bound:.1f}x is what the adaptive grid would reach with '
+                    f'every SAMV iteration free; 8x would need the fixed part under '
+                    f'{parts["dense"] / 8 * 1e3:.2f} ms with the iterations included.')
     sweep_rows = [[f'adaptive, {key[1][0]} coarse + {key[1][1]} fine', hits[key],
                    dip_hits[key]] for key in adaptive_keys] + [
         [f'dense, {key[1]}', hits[key], dip_hits[key]] for key in dense_keys]
@@ -456,22 +487,104 @@ def equal_accuracy_section(context: BenchContext) -> tuple[str, dict[str, Any]]:
             'each grid at the iteration counts it needs to resolve Table 2 in >= '
             f'{EQUAL_ACCURACY_REQUIRED} of {EQUAL_ACCURACY_SEEDS} seeds, found by the sweep '
             'below (the first count from which every larger one also resolves enough; for '
-            'the adaptive grid the faster of the stable settings with 8 and 15 coarse '
+            'the adaptive grid the fastest of the stable settings with 1, 2, 4 and 8 coarse '
             'iterations). Two criteria, the same for both grids: "points" (the pipeline\'s: '
             'exactly two detected points, each within one fine step of its target) and "dip" '
             '(the fine spectrum shows two peaks with a >= 3 dB dip between them). Timed on '
             'one Table 2 bin, in turns, one thread:\n\n'
             + markdown_table(['criterion', 'adaptive iterations (coarse + fine)',
                               'adaptive ms', 'dense iterations', 'dense ms',
-                              'dense / adaptive'], summary)
+                              'dense / adaptive', 'dense / adaptive floor'], summary)
             + f'\n\nEqual iterations (the defaults, {base.params.coarse_iterations} + '
               f'{base.params.iterations} adaptive, {base.params.iterations} dense, both with '
               f'detection): {times[default_key] * 1e3:.2f} / '
               f'{times[equal_iterations_key] * 1e3:.2f} ms = {equal_iterations:.1f}x. '
+              f'Adaptive floor ({FLOOR_ITERATIONS[0]} coarse + {FLOOR_ITERATIONS[1]} fine '
+              f'iteration: the set-up of both SAMV calls, coarse CFAR, windows, gathers and '
+              f'detection, with SAMV all but free): {times[floor_key] * 1e3:.2f} ms; the last '
+              'column is the most that fewer adaptive iterations could give. '
               'The issue asks >= 8x at equal accuracy: see docs/imaging.md for why it is not '
-              'reached.\n\nSweep (seeds of 20 resolved):\n\n'
+              'reached.' + budget + '\n\nSweep (seeds of 20 resolved):\n\n'
             + markdown_table(['grid, iterations', 'points', 'dip'], sweep_rows))
     return body, figures
+
+
+def angle_stage_budget(config: RadarConfig, covariances: np.ndarray, adaptive: tuple[int, int],
+                       dense: int, repeat: int) -> tuple[list[list[Any]], dict[str, float]]:
+    """Where the angle stage's time goes, adaptive (coarse, fine iterations) vs dense.
+
+    Timed in turns (medians, one bin): both stages whole; the adaptive stage with one fine
+    iteration (its fixed part plus the coarse iterations and one fine one); the SAMV runs at
+    0 iterations (set-up: features, periodogram, relaxation, buffers), 1 and their counts,
+    on the same grids; the coarse CFAR and windows. Per iteration = (run - set-up) / count;
+    the fixed part = the one-fine-iteration stage less its iterations. Returns the table rows
+    and the times (s).
+    """
+    from bench.bench_grid_cost import joint_window  # imports this module: not at the top
+
+    pipeline = ImagingPipeline(config, ImagingParams(coarse_iterations=adaptive[0],
+                                                     iterations=adaptive[1]))
+    one_fine = ImagingPipeline(config, ImagingParams(coarse_iterations=adaptive[0],
+                                                     iterations=1)).imager
+    dense_imager = ImagingPipeline(config, ImagingParams(iterations=dense)).imager
+    imager, params = pipeline.imager, pipeline.params
+    maps = imager.feature_maps
+    window = joint_window(pipeline, covariances)
+    window_grid = (imager.fine_dictionary[window][None],
+                   (maps, np.ascontiguousarray(imager.fine_features[:, window])[None]))
+    coarse_grid = (imager.coarse_dictionary, (maps, imager.coarse_features))
+    dense_grid = (imager.fine_dictionary, (maps, imager.fine_features))
+    coarse = imager.coarse_estimator.estimate(covariances, *coarse_grid)
+    coarse_power = coarse.power.reshape(len(covariances), *imager.grid.coarse_shape)
+
+    def samv(iterations: int, relaxation: float, grid: tuple[np.ndarray, Any]) -> Any:
+        estimator = Samv(2, iterations, params.noise_floor, relaxation)
+        return lambda: estimator.estimate(covariances, *grid)
+
+    relaxation = params.samv_relaxation
+    runs = {
+        'adaptive stage': lambda: imager.image(covariances),
+        'one fine iteration': lambda: one_fine.image(covariances),
+        'coarse set-up': samv(0, 1.0, coarse_grid),
+        'coarse SAMV': samv(adaptive[0], 1.0, coarse_grid),
+        'coarse CFAR and windows': lambda: imager.fine_windows(imager.coarse_cells(coarse_power)),
+        'fine set-up': samv(0, relaxation, window_grid),
+        'fine SAMV 1': samv(1, relaxation, window_grid),
+        'fine SAMV': samv(adaptive[1], relaxation, window_grid),
+        'dense stage': lambda: dense_imager.image(covariances, dense=True),
+        'dense set-up': samv(0, relaxation, dense_grid),
+        'dense SAMV': samv(dense, relaxation, dense_grid),
+    }
+    t = interleaved_medians(runs, repeat=repeat, warmup=2)
+    coarse_iteration = (t['coarse SAMV'] - t['coarse set-up']) / adaptive[0]
+    fine_iteration = (t['fine SAMV'] - t['fine set-up']) / adaptive[1]
+    dense_iteration = (t['dense SAMV'] - t['dense set-up']) / dense
+    rest = t['one fine iteration'] - t['coarse SAMV'] - t['coarse CFAR and windows'] \
+        - t['fine SAMV 1']
+    dense_rest = t['dense stage'] - t['dense SAMV']
+    fixed = t['one fine iteration'] - adaptive[0] * coarse_iteration - fine_iteration
+    iterations = adaptive[0] * coarse_iteration + adaptive[1] * fine_iteration
+    coarse_points, dense_points = imager.coarse_dictionary.shape[0], \
+        imager.fine_dictionary.shape[0]
+    rows = [
+        ['SAMV set-up (features, periodogram, relaxation, buffers)',
+         f'{t["coarse set-up"] * 1e3:.3f} coarse + {t["fine set-up"] * 1e3:.3f} fine',
+         t['dense set-up'] * 1e3],
+        ['coarse 2D CFAR and windows', t['coarse CFAR and windows'] * 1e3, ''],
+        ['gathers and fine detection', rest * 1e3, dense_rest * 1e3],
+        ['**fixed part** (all but the iterations)', fixed * 1e3,
+         (t['dense set-up'] + dense_rest) * 1e3],
+        ['one SAMV iteration', f'{coarse_iteration * 1e3:.4f} coarse ({coarse_points} points), '
+         f'{fine_iteration * 1e3:.4f} fine ({len(window)} points)',
+         f'{dense_iteration * 1e3:.4f} ({dense_points} points)'],
+        [f'iterations ({adaptive[0]} + {adaptive[1]} / {dense})', iterations * 1e3,
+         dense * dense_iteration * 1e3],
+        ['fixed part + iterations', (fixed + iterations) * 1e3,
+         (t['dense set-up'] + dense_rest + dense * dense_iteration) * 1e3],
+        ['**angle stage** (measured whole)', t['adaptive stage'] * 1e3, t['dense stage'] * 1e3],
+    ]
+    return rows, {'fixed': fixed, 'adaptive': t['adaptive stage'], 'dense': t['dense stage'],
+                  'fine_iteration': fine_iteration, 'dense_iteration': dense_iteration}
 
 
 def estimator_times_section(context: BenchContext) -> tuple[str, dict[str, Any]]:

@@ -255,3 +255,17 @@ def test_bad_shapes_are_rejected(lattice) -> None:
         Samv().estimate(np.zeros((1, 12, 12), np.complex64), fine[:, :8])
     with pytest.raises(ValueError, match='unknown estimator'):
         make_estimator('esprit')
+
+
+@pytest.mark.parametrize('dtype', [np.complex64, np.complex128])
+def test_samv_eigenvalues_are_numpys(config, dtype) -> None:
+    """The relaxation's direct eigenvalue gufunc gives np.linalg.eigvalsh's numbers exactly,
+    for full-rank and rank-deficient covariances (the SNR ramp depends on the smallest)."""
+    from fmcw_radar.core.imaging.estimators.sparse import _eigenvalues
+
+    full = covariance(snapshots(config, [3.0, 20.0], [0.0, 5.0], seed=4))[0]
+    deficient = covariance(snapshots(config, [0.0], [0.0], chirps=4, seed=5))[0]
+    matrices = np.stack([full, deficient]).astype(dtype)
+    values = _eigenvalues(matrices)
+    assert values.dtype == np.linalg.eigvalsh(matrices).dtype
+    assert np.array_equal(values, np.linalg.eigvalsh(matrices))

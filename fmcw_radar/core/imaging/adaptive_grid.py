@@ -184,6 +184,9 @@ class AdaptiveGridImager:
         # Flat index of every lattice point in a copy of the lattice with a zero border.
         rows, cols = np.divmod(np.arange(lattice_size), self.grid.fine_shape[1])
         self._bordered_index = (rows + 1) * (self.grid.fine_shape[1] + 2) + cols + 1
+        # Flat offsets of the 3 x 3 neighbourhood in that bordered copy.
+        row_offsets, col_offsets = _box_offsets(1, 1)
+        self._neighbour_offsets = row_offsets * (self.grid.fine_shape[1] + 2) + col_offsets
         self.elevation_cfar = Cfar.log_offset(params.coarse_cfar_kind, params.coarse_cfar_guard,
                                               params.coarse_cfar_train,
                                               params.coarse_cfar_offset_db)
@@ -254,7 +257,7 @@ class AdaptiveGridImager:
             # the bin's padded fine dictionary: everything below works on these points only.
             lattice_size = windows.shape[1]
             flat = np.flatnonzero(windows)
-            counts = np.diff(np.searchsorted(flat, np.arange(batch + 1) * lattice_size))
+            counts = np.count_nonzero(windows, axis=1)
             point_bins = np.repeat(np.arange(batch), counts)
             points = flat - point_bins * lattice_size
             width = int(counts.max())
@@ -282,8 +285,15 @@ class AdaptiveGridImager:
             bordered.reshape(batch, -1)[point_bins, self._bordered_index[points]] = point_power
         # Local maxima (3 x 3) of the window points; powers are >= 0 and a peak must be > 0,
         # so the 0 outside the windows and off the lattice acts as the -inf of a maximum
-        # filter.
-        neighbour_max = box_maximum(bordered).reshape(batch, -1)[point_bins, points]
+        # filter. The whole lattice at once for the dense grid; the windows' few hundred
+        # points by gathering their 3 x 3 neighbours (no pass over the lattice).
+        if dense:
+            neighbour_max = box_maximum(bordered).reshape(batch, -1)[point_bins, points]
+        else:
+            neighbours = bordered.reshape(-1)[
+                (point_bins * bordered[0].size + self._bordered_index[points])[:, None]
+                + self._neighbour_offsets]
+            neighbour_max = neighbours.max(axis=1)
         bin_peak = fine.power.max(axis=1)[point_bins]
         noise = np.maximum(fine.noise_power, np.finfo(np.float32).tiny)[point_bins]
         is_peak = (point_power > 0) & (point_power >= neighbour_max) & (

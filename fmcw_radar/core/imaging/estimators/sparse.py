@@ -98,6 +98,23 @@ def _invert_unchecked(matrices: np.ndarray, out: np.ndarray) -> None:
         raise np.linalg.LinAlgError('singular model covariance') from None
 
 
+def _eigenvalues(matrices: np.ndarray) -> np.ndarray:
+    """Ascending eigenvalues of Hermitian (B, L, L), as ``np.linalg.eigvalsh`` gives them.
+
+    The gufunc directly (double precision, then the input's precision, as numpy does): the
+    wrapper's checks cost more than a 12 x 12 decomposition.
+    """
+    if _linalg_gufuncs is None or matrices.dtype not in (np.complex64, np.complex128):
+        return np.linalg.eigvalsh(matrices)
+    with np.errstate(invalid='raise', over='ignore', divide='ignore', under='ignore'):
+        try:
+            values = _linalg_gufuncs.eigvalsh_lo(matrices, signature='D->d')
+        except FloatingPointError:
+            raise np.linalg.LinAlgError('eigenvalues did not converge') from None
+    return values.astype(np.float32 if matrices.dtype == np.complex64 else np.float64,
+                         copy=False)
+
+
 class _FeatureProblem:
     """Shared set-up of the feature-based iterations for one call."""
 
@@ -179,7 +196,7 @@ class Samv(Estimator):
             return np.ones(len(covariances), dtype=np.float32)
         # A rank-deficient covariance (fewer chirps than channels) has a smallest eigenvalue
         # near zero and the ratio would overflow: a difference of logarithms instead.
-        eigenvalues = np.linalg.eigvalsh(covariances).astype(np.float64)
+        eigenvalues = _eigenvalues(covariances).astype(np.float64)
         smallest = np.maximum(eigenvalues[:, 0], 1e-300)
         snr_db = 10 * (np.log10(np.maximum(eigenvalues.mean(axis=1) - smallest, 1e-300))
                        - np.log10(smallest))
@@ -214,9 +231,9 @@ class Samv(Estimator):
         power = problem.periodogram()  # 0 at padded directions, so p * ratio stays 0 there
         noise = problem.channel_power.astype(np.float32)
         floor = self.noise_floor * noise
-        ceiling = np.broadcast_to(2.0 * noise[:, None], power.shape)
+        ceiling = 2.0 * noise[:, None]  # (B, 1): broadcasts in np.minimum
         relaxation = self._relaxation(problem.covariances)
-        uniform = batch == 0 or bool(np.all(relaxation == relaxation[0]))
+        uniform = batch <= 1 or bool(np.all(relaxation == relaxation[0]))
         exponent = (float(relaxation[0]) if batch else 1.0) if uniform else relaxation[:, None]
         square, plain = uniform and exponent == 2.0, uniform and exponent == 1.0
         diagonal = slice(0, maps.diagonal_features)  # features of the diagonal (identity)
