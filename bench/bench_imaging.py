@@ -466,18 +466,22 @@ def equal_accuracy_section(context: BenchContext) -> tuple[str, dict[str, Any]]:
     if adaptive_candidates and dense_key is not None:
         adaptive_key = min(adaptive_candidates, key=lambda key: times[key])
         rows, parts = angle_stage_budget(config, one_bin, adaptive_key[1], dense_key[1],
-                                         repeat=5 if context.quick else 21)
+                                         repeat=5 if context.quick else 31)
         bound = parts['dense'] / parts['fixed']
+        iterations_bound = parts['dense'] / parts['iterations']
         figures['imaging.equal_accuracy_fixed_ms'] = round(parts['fixed'] * 1e3, 3)
         figures['imaging.equal_accuracy_fixed_bound'] = round(bound, 2)
+        figures['imaging.equal_accuracy_iterations_bound'] = round(iterations_bound, 2)
         budget = ('\n\nWhere the time goes at the points criterion\'s counts (each piece '
                   'timed alone, in turns, medians, ms; iteration = (run - set-up) / count):\n\n'
                   + markdown_table(['piece', f'adaptive {adaptive_key[1][0]} + '
                                     f'{adaptive_key[1][1]}', f'dense {dense_key[1]}'], rows)
-                  + f'\n\nThe adaptive fixed part alone is {parts["fixed"] * 1e3:.2f} ms: '
-                    f'dense / fixed = {bound:.1f}x is what the adaptive grid would reach with '
-                    f'every SAMV iteration free; 8x would need the fixed part under '
-                    f'{parts["dense"] / 8 * 1e3:.2f} ms with the iterations included.')
+                  + f'\n\nTwo bounds on dense / adaptive from these pieces: with every '
+                    f'adaptive SAMV iteration free (its fixed part alone, '
+                    f'{parts["fixed"] * 1e3:.2f} ms) {bound:.1f}x; with its fixed part free '
+                    f'(its iterations alone, {parts["iterations"] * 1e3:.2f} ms) '
+                    f'{iterations_bound:.1f}x. 8x needs the whole adaptive stage under '
+                    f'{parts["dense"] / 8 * 1e3:.2f} ms.')
     sweep_rows = [[f'adaptive, {key[1][0]} coarse + {key[1][1]} fine', hits[key],
                    dip_hits[key]] for key in adaptive_keys] + [
         [f'dense, {key[1]}', hits[key], dip_hits[key]] for key in dense_keys]
@@ -583,8 +587,9 @@ def angle_stage_budget(config: RadarConfig, covariances: np.ndarray, adaptive: t
          (t['dense set-up'] + dense_rest + dense * dense_iteration) * 1e3],
         ['**angle stage** (measured whole)', t['adaptive stage'] * 1e3, t['dense stage'] * 1e3],
     ]
-    return rows, {'fixed': fixed, 'adaptive': t['adaptive stage'], 'dense': t['dense stage'],
-                  'fine_iteration': fine_iteration, 'dense_iteration': dense_iteration}
+    return rows, {'fixed': fixed, 'iterations': iterations, 'adaptive': t['adaptive stage'],
+                  'dense': t['dense stage'], 'fine_iteration': fine_iteration,
+                  'dense_iteration': dense_iteration}
 
 
 def estimator_times_section(context: BenchContext) -> tuple[str, dict[str, Any]]:
