@@ -47,6 +47,9 @@ targets:
   - {{range_m: 2.0, azimuth_deg: 5.0, elevation_deg: 0.0, velocity_mps: 0.002}}
 """
 
+#: Age on arrival (s) above which a recorded frame counts as a stale, replayed one.
+STALE_S = 0.25
+
 #: Messages that must never appear in a node's output on shutdown.
 SHUTDOWN_ERRORS = ('Traceback', 'KeyboardInterrupt', 'context is invalid', 'Failed to publish')
 
@@ -252,6 +255,37 @@ def test_publisher_qos_on_the_graph_matches_the_docs(pipeline: Pipeline, cli: Cl
             seen = (RELIABILITY_WORDS[qos.reliability], DURABILITY_WORDS[qos.durability])
             assert seen == documented[topic], f'{topic} offers {seen}, the docs say ' \
                 f'{documented[topic]}'
+
+
+def test_record_starts_with_fresh_messages(pipeline: Pipeline, cli: Client,
+                                           colcon_install: Path,
+                                           installed_env: dict[str, str]) -> None:
+    """Volatile publishers: a recorder started late gets no burst of old frames and clouds."""
+    from fmcw_radar.core.io import BagReader
+    from fmcw_radar.nodes.messages import stamp_to_ns
+
+    topics = [f'{pipeline.namespace}/frames', f'{pipeline.namespace}/points']
+    assert cli.graph_wait(lambda: cli.node.count_publishers(topics[1]) >= 1, 30), \
+        pipeline.logs()
+    time.sleep(2.0)   # both publishers have sent many messages before the recorder starts
+    bag = pipeline.folder / 'late_bag'
+    recorded = subprocess.run(
+        [str(colcon_install / 'lib' / 'fmcw_radar' / 'fmcw-radar'), 'record', '--out', str(bag),
+         '--duration', '3', *topics], env=installed_env, capture_output=True, text=True,
+        timeout=60, check=False)
+    assert recorded.returncode == 0, recorded.stdout + recorded.stderr
+    with BagReader(bag) as reader:
+        # (stamp, log time = when the recorder received it) of each frame.
+        frames = [(stamp_to_ns(message.header.stamp), log_ns)
+                  for _, _, log_ns, message in reader.messages(topics[:1])]
+        assert reader.message_counts.get(topics[1]), pipeline.logs()
+    assert frames, pipeline.logs()
+    # A transient-local history would arrive first, up to 10 frames (0.5 s) old on arrival;
+    # live frames arrive within milliseconds of their stamp.
+    oldest_s = max(log_ns - stamp for stamp, log_ns in frames) * 1e-9
+    assert oldest_s < STALE_S, f'a frame arrived {oldest_s:.3f} s after its stamp'
+    metadata = (bag / 'metadata.yaml').read_text()
+    assert 'transient_local' not in metadata
 
 
 @pytest.mark.parametrize(('target', 'number'), [('group', signal.SIGINT),
