@@ -77,10 +77,10 @@ def bin_covariances(pipeline: ImagingPipeline, samples: np.ndarray) -> np.ndarra
     return pipeline.angle_inputs(samples).covariances
 
 
-def interleaved_medians(functions: dict[str, Any], repeat: int, warmup: int = 1
-                        ) -> dict[str, float]:
-    """Median seconds of each function, timed in turns (A, B, A, B, ...) so that load drift
-    on a shared machine hits all of them alike."""
+def interleaved_times(functions: dict[str, Any], repeat: int, warmup: int = 1
+                      ) -> dict[str, list[float]]:
+    """Seconds of every call of each function, timed in turns (A, B, A, B, ...) so that load
+    drift on a shared machine hits all of them alike."""
     for function in functions.values():
         for _ in range(warmup):
             function()
@@ -90,7 +90,14 @@ def interleaved_medians(functions: dict[str, Any], repeat: int, warmup: int = 1
             start = time.perf_counter()
             function()
             times[name].append(time.perf_counter() - start)
-    return {name: statistics.median(values) for name, values in times.items()}
+    return times
+
+
+def interleaved_medians(functions: dict[str, Any], repeat: int, warmup: int = 1
+                        ) -> dict[str, float]:
+    """Median seconds of each function, timed in turns (:func:`interleaved_times`)."""
+    return {name: statistics.median(values)
+            for name, values in interleaved_times(functions, repeat, warmup).items()}
 
 
 # ---- peers -------------------------------------------------------------------------------
@@ -434,26 +441,32 @@ def equal_accuracy_section(context: BenchContext) -> tuple[str, dict[str, Any]]:
         timed.update(adaptive_candidates)
         timed.update([dense_key] if dense_key is not None else [])
     one_bin = covariances[:1]
-    times = interleaved_medians(
+    samples = interleaved_times(
         {key: (lambda imager=imagers[key], dense=key[0] == 'dense':
                imager.image(one_bin, dense=dense)) for key in sorted(timed, key=str)},
-        repeat=5 if context.quick else 21, warmup=2)
+        repeat=5 if context.quick else 31, warmup=2)
+    times = {key: statistics.median(values) for key, values in samples.items()}
+    # Under load the longer dense call is preempted more often, which inflates the median
+    # ratio; the minima are the least disturbed calls of each.
+    minima = {key: min(values) for key, values in samples.items()}
     figures: dict[str, Any] = {}
     summary = []
     for criterion, (adaptive_candidates, dense_key) in chosen.items():
         adaptive_key = min(adaptive_candidates, key=lambda key: times[key], default=None)
         if adaptive_key is None or dense_key is None:
-            summary.append([criterion, 'not reached in the sweep', '', '', '', '', ''])
+            summary.append([criterion, 'not reached in the sweep', '', '', '', '', '', ''])
             continue
         ratio = times[dense_key] / times[adaptive_key]
         # Dense at the iterations it needs over the adaptive stage with SAMV all but free: the
         # most any cut of the adaptive iterations could give.
         floor_ratio = times[dense_key] / times[floor_key]
+        minimum_ratio = minima[dense_key] / minima[adaptive_key]
         summary.append([criterion, f'{adaptive_key[1][0]} + {adaptive_key[1][1]}',
                         times[adaptive_key] * 1e3, dense_key[1], times[dense_key] * 1e3, ratio,
-                        floor_ratio])
+                        minimum_ratio, floor_ratio])
         suffix = '' if criterion == 'points' else '_dip'
         figures[f'imaging.equal_accuracy_ratio{suffix}'] = round(ratio, 2)
+        figures[f'imaging.equal_accuracy_ratio_of_minima{suffix}'] = round(minimum_ratio, 2)
         figures[f'imaging.equal_accuracy_floor_ratio{suffix}'] = round(floor_ratio, 2)
         figures[f'imaging.equal_accuracy_adaptive_iterations{suffix}'] = \
             f'{adaptive_key[1][0]}+{adaptive_key[1][1]}'
@@ -495,10 +508,12 @@ def equal_accuracy_section(context: BenchContext) -> tuple[str, dict[str, Any]]:
             'iterations). Two criteria, the same for both grids: "points" (the pipeline\'s: '
             'exactly two detected points, each within one fine step of its target) and "dip" '
             '(the fine spectrum shows two peaks with a >= 3 dB dip between them). Timed on '
-            'one Table 2 bin, in turns, one thread:\n\n'
+            'one Table 2 bin, in turns, one thread (medians, and the ratio of the minima, '
+            'the least disturbed calls on a loaded machine):\n\n'
             + markdown_table(['criterion', 'adaptive iterations (coarse + fine)',
                               'adaptive ms', 'dense iterations', 'dense ms',
-                              'dense / adaptive', 'dense / adaptive floor'], summary)
+                              'dense / adaptive', 'same, of the minima',
+                              'dense / adaptive floor'], summary)
             + f'\n\nEqual iterations (the defaults, {base.params.coarse_iterations} + '
               f'{base.params.iterations} adaptive, {base.params.iterations} dense, both with '
               f'detection): {times[default_key] * 1e3:.2f} / '

@@ -173,20 +173,21 @@ class AdaptiveGridImager:
         self.feature_maps = coarray_features(config.virtual_positions_m)
         self.coarse_features = self.feature_maps.grid(self.coarse_dictionary)  # (F, G_c)
         self.fine_features = self.feature_maps.grid(self.fine_dictionary)  # (F, G_f)
-        # Point-major copies with one extra zero row (index G_f): padded slots of a bin's
-        # fine dictionary point there and need no masking.
+        # Copies with one extra zero direction (index G_f): padded slots of a bin's fine
+        # dictionary point there and need no masking.
         lattice_size = len(self.fine_dictionary)
         self._fine_dictionary_padded = np.concatenate(
             [self.fine_dictionary, np.zeros((1, config.num_virtual), np.complex64)])
-        self._fine_features_t = np.concatenate(
-            [self.fine_features.T, np.zeros((1, self.feature_maps.count), np.float32)])
+        self._fine_features_padded = np.concatenate(
+            [self.fine_features, np.zeros((self.feature_maps.count, 1), np.float32)], axis=1)
         self._padding_index = lattice_size
         # Flat index of every lattice point in a copy of the lattice with a zero border.
         rows, cols = np.divmod(np.arange(lattice_size), self.grid.fine_shape[1])
         self._bordered_index = (rows + 1) * (self.grid.fine_shape[1] + 2) + cols + 1
         # Flat offsets of the 3 x 3 neighbourhood in that bordered copy.
         row_offsets, col_offsets = _box_offsets(1, 1)
-        self._neighbour_offsets = row_offsets * (self.grid.fine_shape[1] + 2) + col_offsets
+        self._neighbour_offsets = (row_offsets * (self.grid.fine_shape[1] + 2)
+                                   + col_offsets)[:, None]  # (9, 1): neighbour-major gathers
         self.elevation_cfar = Cfar.log_offset(params.coarse_cfar_kind, params.coarse_cfar_guard,
                                               params.coarse_cfar_train,
                                               params.coarse_cfar_offset_db)
@@ -264,12 +265,12 @@ class AdaptiveGridImager:
             slots = np.arange(len(points)) - (np.cumsum(counts) - counts)[point_bins]
             order = np.full((batch, width), self._padding_index, dtype=np.intp)
             order[point_bins, slots] = points
-            # Rows of the lattice's precomputed dictionary and features (no steering vector is
-            # computed per frame), the features written bin-major (B, F, G) contiguous: the
-            # layout the batched GEMMs stream.
+            # Rows of the lattice's precomputed dictionary and columns of its features (no
+            # steering vector is computed per frame), the features written bin-major
+            # (B, F, G) contiguous: the layout the batched GEMMs stream.
             fine_dictionary = self._fine_dictionary_padded[order]
-            fine_features = np.ascontiguousarray(
-                np.swapaxes(self._fine_features_t[order], 1, 2))
+            fine_features = np.ascontiguousarray(np.moveaxis(
+                np.take(self._fine_features_padded, order, axis=1), 1, 0))
             fine = self.estimator.estimate(covariances, fine_dictionary,
                                            (self.feature_maps, fine_features))
 
@@ -291,9 +292,9 @@ class AdaptiveGridImager:
             neighbour_max = box_maximum(bordered).reshape(batch, -1)[point_bins, points]
         else:
             neighbours = bordered.reshape(-1)[
-                (point_bins * bordered[0].size + self._bordered_index[points])[:, None]
-                + self._neighbour_offsets]
-            neighbour_max = neighbours.max(axis=1)
+                self._neighbour_offsets
+                + (point_bins * bordered[0].size + self._bordered_index[points])]  # (9, P)
+            neighbour_max = neighbours.max(axis=0)
         bin_peak = fine.power.max(axis=1)[point_bins]
         noise = np.maximum(fine.noise_power, np.finfo(np.float32).tiny)[point_bins]
         is_peak = (point_power > 0) & (point_power >= neighbour_max) & (

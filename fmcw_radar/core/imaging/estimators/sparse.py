@@ -198,9 +198,9 @@ class Samv(Estimator):
         # near zero and the ratio would overflow: a difference of logarithms instead.
         eigenvalues = _eigenvalues(covariances).astype(np.float64)
         smallest = np.maximum(eigenvalues[:, 0], 1e-300)
-        snr_db = 10 * (np.log10(np.maximum(eigenvalues.mean(axis=1) - smallest, 1e-300))
-                       - np.log10(smallest))
-        weight = np.clip((35.0 - snr_db) / 10.0, 0.0, 1.0)
+        mean = eigenvalues.sum(axis=1) / eigenvalues.shape[1]  # np.mean's numbers, no wrapper
+        snr_db = 10 * (np.log10(np.maximum(mean - smallest, 1e-300)) - np.log10(smallest))
+        weight = np.minimum(np.maximum((35.0 - snr_db) / 10.0, 0.0), 1.0)
         return (1.0 + (self.relaxation - 1.0) * weight).astype(np.float32)
 
     def estimate(self, covariances: np.ndarray, dictionary: np.ndarray,
