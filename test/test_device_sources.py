@@ -271,6 +271,48 @@ def test_streaming_source_survives_a_failing_consumer() -> None:
     assert source.stats().callback_errors == 1 and source.stats().frames == 3
 
 
+def test_streaming_source_without_backoff_drains_flushes_then_fails_once() -> None:
+    """What the DCA1000 session needs: finish() + the tail read, flush(), incomplete frames kept
+    out of the clock, per-frame arrivals, the first loss ending a source without backoff."""
+
+    class DrainingLink(ScriptedLink):
+        def finish(self) -> bool:       # the sender stops; one chunk was still in flight
+            self.chunks = [[2], None]
+            return True
+
+    class FlushingDecoder(IndexDecoder):
+        def flush(self) -> list[DecodedFrame]:   # the frame in progress, zero-filled
+            return [DecodedFrame(np.zeros((1, 1, 8), np.float32), 3, 30_000_000,
+                                 missing_bytes=100, arrival_ns=time.monotonic_ns())]
+
+    config = load_radar_config('iwr6843_60ghz')
+    got: list = []
+    events: list = []
+    link = DrainingLink([[0], [1]])
+    context = SourceContext(got.append, lambda level, message: events.append((level, message)))
+    source = StreamingSource('scripted', 't', config, lambda: link, FlushingDecoder(), context,
+                             backoff=None, clock_warmup=1)
+    source.start()
+    source._thread.join(3)
+    stats = source.stats()
+    assert [f.sequence for f in got] == [0, 1, 2, 3] and got[-1].missing_bytes == 100
+    assert np.all(np.diff([f.stamp_ns for f in got]) > 0)
+    assert source.clock.observed == 3                  # the incomplete frame is not observed
+    assert stats.failed and stats.finished == 'unplugged' and stats.read_errors == 1
+    assert [m for level, m in events if level == 'error'] == ['scripted source t failed: unplugged']
+    assert link.closed and source.last_arrival_ns > 0
+
+    # Without backoff a failed open ends the source too; a stopped source starts again.
+    def no_device() -> ScriptedLink:
+        raise OSError('no such device')
+
+    source.open_link = no_device
+    source.start()
+    source._thread.join(3)
+    assert source.stats().failed and source.stats().finished == 'no such device'
+    assert source.stats().open_failures == 1
+
+
 def test_capture_frames_counts_complete_frames_only(tmp_path: Path,
                                                     capsys: pytest.CaptureFixture) -> None:
     """``--frames N`` stops after N complete frames; zero-filled ones are written, not counted."""

@@ -4,34 +4,52 @@
 front end. It owns one reader thread that
 
 1. opens the link with ``open_link()``, retrying with exponential :class:`Backoff` (the first
-   failure is reported through ``on_event``, later ones only counted);
-2. reads chunks (``link.read(read_size)``) and feeds them to the decoder;
+   failure is reported through ``on_event``, later ones only counted; without a backoff the
+   first failure ends the source);
+2. reads chunks (``link.read(read_size)``) and feeds them to the decoder; a read that returns
+   nothing gives the decoder's optional ``idle()`` a chance to close frames that wait for data
+   that will not come;
 3. stamps each decoded frame: ``device_ns`` (the device time of its first chirp) is mapped to
    host time by :class:`~fmcw_radar.core.device.clock.DeviceClock` (minimum offset over a
    window, the frame's own acquisition time subtracted). After each (re)connect the first
    ``clock_warmup`` frames are held until the window has that many samples, then stamped
    together, so stamps never step back while the estimate settles; stamps are also forced
    strictly increasing across reconnects;
-4. on a read error (``LinkError`` or ``OSError``) closes the link, counts the loss, resets the
-   decoder and the clock (a re-opened device may have restarted) and goes back to 1;
+4. on a read error (``LinkError`` or ``OSError``), or on ``stop()``, lets the link stop its
+   sender (optional ``link.finish()``), reads what is still in flight (at most
+   :data:`DRAIN_MAX_S`), hands out what the decoder still holds (optional
+   ``decoder.flush()``), closes the link; after an error it counts the loss, resets the
+   decoder and the clock (a re-opened device may have restarted) and goes back to 1 (without
+   a backoff: the source ends as failed);
 5. on :class:`SourceFailedError` (from ``open_link`` or ``read``: retrying cannot help, e.g. the
    device refused the configuration), or any other exception (a bug in a link or decoder),
    reports it as an error and ends with ``stats().failed``: never a silently dead thread.
 
-Adding a link (for example a UDP socket for the DCA1000EVM) means writing two small classes:
+Three links use it: a pyserial port (:mod:`~fmcw_radar.core.device.serial_source`), the
+Infineon SDK (:mod:`~fmcw_radar.core.device.ifx_source`) and a DCA1000EVM session (radar CLI +
+card handshake + UDP data socket, :mod:`~fmcw_radar.core.device.dca1000_source`). Adding a link
+means writing two small classes:
 
 ``Link``
     ``read(max_bytes) -> chunk``: block at most a short timeout and return what arrived (a
     ``bytes`` object, a datagram, an SDK frame array, ...), or ``None`` / ``b''`` when nothing
     did; raise :class:`LinkError` (or ``OSError``) when the link is lost. ``close()`` releases
-    it. Optional ``cancel()`` unblocks a pending read from another thread (``stop()`` calls it).
+    it. Optional ``cancel()`` unblocks a pending read from another thread (``stop()`` calls it);
+    optional ``finish() -> bool`` stops the device sending before the link is closed (True:
+    data is still in flight; the reader then reads until a read returns nothing).
     ``open_link()`` (a callable without arguments) returns a new ``Link`` or raises
     ``LinkError`` / ``OSError`` / ``ValueError`` when the device cannot be opened.
 ``FrameDecoder``
     ``feed(chunk) -> list[DecodedFrame]``: every frame completed by this chunk, in order;
     ``reset()``: forget partial state (called on every (re)connect); ``counters() ->
-    DecoderCounters``: frames, incomplete, lost, corrupt, plus extras by name. A decoder never
-    raises on bad input: it counts it.
+    DecoderCounters``: frames, incomplete, lost, corrupt, plus extras by name. Optional
+    ``idle() -> list[DecodedFrame]`` (a read returned nothing) and ``flush() ->
+    list[DecodedFrame]`` (the link is closing: everything held). A decoder never raises on bad
+    input: it counts it.
+
+A subclass may override the reports (:meth:`StreamingSource.open_failed`,
+:meth:`StreamingSource.link_lost`, :meth:`StreamingSource.failure_event`) and add link
+counters to the diagnostics (:meth:`StreamingSource.link_extras`).
 
 Device time: a source without device timestamps (DCA1000, Infineon SDK) gives
 ``device_ns = frame_index * frame_period_ns``, with ``frame_index`` counting lost frames too;
@@ -56,6 +74,8 @@ from fmcw_radar.core.frame import RadarFrame
 
 #: Longest time a frame is held for the clock warm-up after a (re)connect (s).
 WARMUP_MAX_S = 0.5
+#: Longest time spent reading what is still in flight after ``link.finish()`` (s).
+DRAIN_MAX_S = 0.5
 
 
 class LinkError(RuntimeError):
@@ -92,11 +112,19 @@ class DecodedFrame:
         Frame counter (gaps are lost frames).
     device_ns : int
         Device time of the first chirp (ns), increasing within a connection.
+    missing_bytes : int
+        Bytes of the frame that never arrived (zero-filled; 0: complete). An incomplete frame
+        does not update the clock estimate (its arrival says nothing about its last byte).
+    arrival_ns : int, optional
+        ``time.monotonic_ns()`` when its last byte arrived (None: when the chunk was read), for
+        a link that reads many frames' data at once.
     """
 
     samples: np.ndarray
     sequence: int
     device_ns: int
+    missing_bytes: int = 0
+    arrival_ns: int | None = None
 
 
 @dataclass(frozen=True)
@@ -161,8 +189,9 @@ class StreamingSource(Generic[Chunk]):
         ``on_frame``, ``on_event`` and the host clock.
     read_size : int
         Passed to ``link.read``.
-    backoff : Backoff
-        Reconnect delays.
+    backoff : Backoff or None
+        Reconnect delays; None: the first failure to open and the first loss end the source
+        (``failed``).
     clock_window, clock_warmup : int
         Offset window length and frames held after a (re)connect.
     """
@@ -170,7 +199,7 @@ class StreamingSource(Generic[Chunk]):
     def __init__(self, kind: str, hardware_id: str, config: RadarConfig,
                  open_link: Callable[[], Link[Chunk]], decoder: FrameDecoder[Chunk],
                  context: SourceContext,
-                 *, read_size: int = 1 << 16, backoff: Backoff = Backoff(),
+                 *, read_size: int = 1 << 16, backoff: Backoff | None = Backoff(),
                  clock_window: int = 64, clock_warmup: int = 4) -> None:
         self.kind = kind
         self.hardware_id = hardware_id
@@ -183,8 +212,9 @@ class StreamingSource(Generic[Chunk]):
         acquisition_s = config.chirps_per_frame * config.chirp_loop_s
         self.clock = DeviceClock(clock_window, round(acquisition_s * 1e9))
         self.clock_warmup = max(1, min(clock_warmup, clock_window))
-        self._pending: list[tuple[DecodedFrame, int]] = []
-        self._ready: list[tuple[DecodedFrame, int]] = []
+        # (frame, device_ns or stamp, monotonic arrival) held for the warm-up / to hand out.
+        self._pending: list[tuple[DecodedFrame, int, int]] = []
+        self._ready: list[tuple[DecodedFrame, int, int]] = []
         self._last_device_ns: int | None = None
         self._last_stamp_ns: int | None = None
         self._pending_since = 0.0
@@ -202,13 +232,19 @@ class StreamingSource(Generic[Chunk]):
         self.bytes_read = 0
         self.finished: str | None = None
         self.failed = False
+        #: ``time.monotonic_ns()`` of the last byte of the frame being handed to ``on_frame``.
+        self.last_arrival_ns = 0
         self._last_data = time.monotonic()
 
     # ---- life cycle ------------------------------------------------------------------------
     def start(self) -> None:
-        """Start the reader thread (returns at once; the link is opened on the thread)."""
-        if self._thread is not None:
+        """Start the reader thread (returns at once; the link is opened on the thread).
+
+        A stopped source may be started again (the link is opened anew)."""
+        if self.running:
             raise RuntimeError('source already started')
+        self._stop.clear()
+        self.finished, self.failed = None, False
         self._thread = threading.Thread(target=self._run, name=f'{self.kind}:{self.hardware_id}',
                                         daemon=True)
         self._thread.start()
@@ -249,7 +285,32 @@ class StreamingSource(Generic[Chunk]):
                 open_failures=self.open_failures, read_errors=self.read_errors,
                 callback_errors=self.callback_errors, bytes_read=self.bytes_read,
                 seconds_since_data=since, clock_offset_ns=self.clock.offset_ns,
-                finished=self.finished, failed=self.failed, extras=dict(counts.extras))
+                finished=self.finished, failed=self.failed,
+                extras={**counts.extras, **self.link_extras()})
+
+    # ---- what a subclass may override ------------------------------------------------------
+    def link_extras(self) -> dict[str, ExtraValue]:
+        """Link counters added to ``stats().extras`` (called under the source's lock)."""
+        return {}
+
+    def open_failed(self, error: Exception, attempt: int, delay_s: float) -> None:
+        """Report a failed open (``attempt`` 0 = the first since the last connection); the
+        reader then waits ``delay_s``."""
+        if attempt == 0:
+            self.event('warn', f'cannot open {self.hardware_id}: {error}; retrying '
+                               f'with backoff up to {self.backoff_max_s:g} s')
+
+    def link_lost(self, error: Exception) -> None:
+        """Report a lost link (the reader opens it again)."""
+        self.event('warn', f'lost {self.hardware_id}: {error}; reconnecting')
+
+    def failure_event(self, message: str) -> str:
+        """The ``on_event('error', ...)`` text of a source that ends failed with ``message``."""
+        return f'{self.kind} source {self.hardware_id} failed: {message}'
+
+    @property
+    def backoff_max_s(self) -> float:
+        return self.backoff.max_s if self.backoff is not None else 0.0
 
     # ---- reader thread ---------------------------------------------------------------------
     def event(self, level: str, message: str) -> None:
@@ -265,11 +326,14 @@ class StreamingSource(Generic[Chunk]):
             try:
                 return self.open_link()
             except (LinkError, OSError, ValueError) as error:
+                if self._stop.is_set():          # an open cut short by stop()
+                    break
                 self.open_failures += 1
-                if attempt == 0:
-                    self.event('warn', f'cannot open {self.hardware_id}: {error}; retrying '
-                                       f'with backoff up to {self.backoff.max_s:g} s')
-                self._stop.wait(self.backoff.delay_s(attempt))
+                if self.backoff is None:
+                    raise SourceFailedError(str(error)) from error
+                delay_s = self.backoff.delay_s(attempt)
+                self.open_failed(error, attempt, delay_s)
+                self._stop.wait(delay_s)
                 attempt += 1
         return None
 
@@ -283,7 +347,7 @@ class StreamingSource(Generic[Chunk]):
 
     def _fail(self, message: str) -> None:
         self.finished, self.failed = message, True
-        self.event('error', f'{self.kind} source {self.hardware_id} failed: {message}')
+        self.event('error', self.failure_event(message))
 
     def _connect_and_read(self) -> None:
         while not self._stop.is_set():
@@ -303,13 +367,17 @@ class StreamingSource(Generic[Chunk]):
                 self._last_data = time.monotonic()
             self.event('info', f'connected to {self.hardware_id}' + (
                 f' (reconnect {self.reconnects})' if self.reconnects else ''))
+            lost: Exception | None = None
             try:
                 self._read_loop(link)
             except (LinkError, OSError) as error:
                 if not self._stop.is_set():
                     self.read_errors += 1
-                    self.event('warn', f'lost {self.hardware_id}: {error}; reconnecting')
+                    lost = error
+                    if self.backoff is not None:
+                        self.link_lost(error)
             finally:
+                self._finish(link)
                 with self._lock:
                     self._link = None
                     self._connected = False
@@ -319,36 +387,72 @@ class StreamingSource(Generic[Chunk]):
                     link.close()
                 except (LinkError, OSError):
                     pass
+            if lost is not None and self.backoff is None:
+                raise SourceFailedError(str(lost))
+
+    def _finish(self, link: Link[Chunk]) -> None:
+        """Stop the sender, read what is in flight, hand out what the decoder holds."""
+        finish = getattr(link, 'finish', None)
+        try:
+            if callable(finish) and finish():
+                deadline = time.monotonic() + DRAIN_MAX_S
+                while time.monotonic() < deadline:
+                    chunk = link.read(self.read_size)
+                    if chunk is None or _empty(chunk):
+                        break
+                    self._feed(chunk)
+        except (LinkError, OSError):
+            pass                       # a lost link has nothing more to give
+        flush = getattr(self.decoder, 'flush', None)
+        if callable(flush):
+            with self._lock:
+                self._accept(flush(), self.context.clock_ns(), time.monotonic_ns())
 
     def _read_loop(self, link: Link[Chunk]) -> None:
+        idle: Callable[[], list[DecodedFrame]] | None = getattr(self.decoder, 'idle', None)
         while not self._stop.is_set():
             chunk = link.read(self.read_size)
             if chunk is None or _empty(chunk):
+                if idle is not None:
+                    with self._lock:
+                        self._accept(idle(), self.context.clock_ns(), time.monotonic_ns())
                 self._deliver()
                 continue
-            received_ns = self.context.clock_ns()
-            with self._lock:
-                self.bytes_read += _chunk_bytes(chunk)
-                self._last_data = time.monotonic()
-                for item in self.decoder.feed(chunk):
-                    if self._last_device_ns is not None and item.device_ns < self._last_device_ns:
-                        self._release()    # device restart: stamp what the old clock held
-                    self.clock.observe(item.device_ns, received_ns)
-                    self._last_device_ns = item.device_ns
-                    if not self._pending:
-                        self._pending_since = time.monotonic()
-                    self._pending.append((item, item.device_ns))
+            self._feed(chunk)
             self._deliver()
+
+    def _feed(self, chunk: Chunk) -> None:
+        received_ns = self.context.clock_ns()
+        now_ns = time.monotonic_ns()
+        with self._lock:
+            self.bytes_read += _chunk_bytes(chunk)
+            self._last_data = time.monotonic()
+            self._accept(self.decoder.feed(chunk), received_ns, now_ns)
+
+    def _accept(self, items: list[DecodedFrame], received_ns: int, now_ns: int) -> None:
+        """Observe and hold decoded frames (under the lock); ``received_ns`` (host clock) and
+        ``now_ns`` (monotonic) are the same instant: a frame's own arrival is mapped back."""
+        for item in items:
+            arrival_ns = now_ns if item.arrival_ns is None else item.arrival_ns
+            if self._last_device_ns is not None and item.device_ns < self._last_device_ns:
+                self._release()        # device restart: stamp what the old clock held
+                self.clock.reset()
+            if item.missing_bytes == 0 or self.clock.offset_ns is None:
+                self.clock.observe(item.device_ns, received_ns - (now_ns - arrival_ns))
+            self._last_device_ns = item.device_ns
+            if not self._pending:
+                self._pending_since = time.monotonic()
+            self._pending.append((item, item.device_ns, arrival_ns))
 
     def _release(self) -> None:
         """Stamp the held frames with the current offset (under the lock)."""
         if self._pending and self.clock.offset_ns is not None:
-            for item, device_ns in self._pending:
+            for item, device_ns, arrival_ns in self._pending:
                 stamp = self.clock.to_host(device_ns)
                 if self._last_stamp_ns is not None and stamp <= self._last_stamp_ns:
                     stamp = self._last_stamp_ns + 1    # strictly increasing, always
                 self._last_stamp_ns = stamp
-                self._ready.append((item, stamp))
+                self._ready.append((item, stamp, arrival_ns))
         self._pending.clear()
 
     def _deliver(self) -> None:
@@ -358,8 +462,10 @@ class StreamingSource(Generic[Chunk]):
                                   time.monotonic() - self._pending_since > WARMUP_MAX_S):
                 self._release()
             ready, self._ready = self._ready, []
-        for item, stamp_ns in ready:
-            frame = RadarFrame(samples=item.samples, stamp_ns=stamp_ns, sequence=item.sequence)
+        for item, stamp_ns, arrival_ns in ready:
+            frame = RadarFrame(samples=item.samples, stamp_ns=stamp_ns, sequence=item.sequence,
+                               missing_bytes=item.missing_bytes)
+            self.last_arrival_ns = arrival_ns
             self.frames += 1
             try:
                 self.context.on_frame(frame)
@@ -369,6 +475,7 @@ class StreamingSource(Generic[Chunk]):
 
 
 __all__ = [
+    'DRAIN_MAX_S',
     'WARMUP_MAX_S',
     'Backoff',
     'DecodedFrame',
