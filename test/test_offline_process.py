@@ -115,6 +115,21 @@ def test_no_image_on_single_channel_is_noted(tmp_path: Path,
         assert '/radar/points' not in reader.topics
 
 
+def test_track_on_a_recording_shorter_than_the_acquisition_says_why(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # Two frames of 0.1 s: far less than tracking.acquisition_s (3 s), so the automatic bin
+    # selection never ends. "tracks 0" alone read like "no moving object"; the run says why.
+    scene = Scenario(radar='bgt24_24ghz', num_frames=2, seed=1,
+                     noise=Noise(power_dbw=-20.0), targets=(Target(range_m=1.5),))
+    write_simulated_bag(Simulator(scene), tmp_path / 'raw')
+    assert main(['process', str(tmp_path / 'raw'), '--out', str(tmp_path / 'out'),
+                 '--track']) == 0
+    text = capsys.readouterr().out
+    assert 'tracks' in text
+    note = next(line for line in text.splitlines() if 'acquisition_s' in line)
+    assert 'no track' in note and '3.0 s' in note
+
+
 @pytest.fixture(scope='module')
 def tracking_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, Path]:
     """Motion paper Table 2 run (24 GHz, 300 mm at 30 mm/s from 1.5 m, interferer, -20 dBW)."""
