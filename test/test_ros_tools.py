@@ -247,13 +247,20 @@ def test_publisher_qos_on_the_graph_matches_the_docs(pipeline: Pipeline, cli: Cl
     # The tracking outputs appear with the first tracked sample.
     assert cli.graph_wait(lambda: all(len(offered(t)) >= (3 if t == '/diagnostics' else 1)
                                       for t in topics), 60), pipeline.logs()
-    for topic, publisher in topics.items():
-        for info in offered(topic):
-            if publisher is not None:
-                assert info.node_name == publisher
+    # Every topic the pipeline publishes (the required ones and any other) is documented.
+    published = {name for name, _ in cli.node.get_topic_names_and_types()
+                 if name.startswith(f'{namespace}/') or name == '/diagnostics'}
+    assert {f'{namespace}/{t}' for t in topics if not t.startswith('/')} <= published
+    for name in sorted(published):
+        relative = name if name == '/diagnostics' else name[len(namespace) + 1:]
+        topic = re.sub(r'^track_\d+/', 'track_<k>/', relative)
+        assert topic in documented, f'{name} is not in docs/ros-interface.md'
+        for info in offered(relative):
+            if topics.get(relative) is not None:
+                assert info.node_name == topics[relative]
             qos = info.qos_profile
             seen = (RELIABILITY_WORDS[qos.reliability], DURABILITY_WORDS[qos.durability])
-            assert seen == documented[topic], f'{topic} offers {seen}, the docs say ' \
+            assert seen == documented[topic], f'{name} offers {seen}, the docs say ' \
                 f'{documented[topic]}'
 
 

@@ -2,7 +2,8 @@
 
 Topics (relative, so that a namespace separates radars)::
 
-    frames        sensor_msgs/Image        out  system default QoS (REP 2003); docs/raw-frames.md
+    frames        sensor_msgs/Image        out  reliable, volatile, keep last 10 (REP 2003);
+                                                docs/raw-frames.md
     config        std_msgs/String (YAML)   out  reliable, transient local, depth 1
     frames_incomplete  std_msgs/Header     out  the header (stamp, frame_id) of every frame
                   published zero-filled because bytes of it never arrived (dca1000 with

@@ -4,9 +4,9 @@ Topics (relative, so that a namespace separates radars)::
 
     frames   sensor_msgs/Image         in   sensor-data QoS (REP 2003)
     config   std_msgs/String (YAML)    in   reliable, transient local, depth 1
-    points   sensor_msgs/PointCloud2   out  system default QoS; fields x, y, z, range, azimuth,
-                                            elevation, intensity, velocity, snr (float32);
-                                            stamp and frame id of the frame
+    points   sensor_msgs/PointCloud2   out  reliable, volatile, keep last 10; fields x, y, z,
+                                            range, azimuth, elevation, intensity, velocity,
+                                            snr (float32); stamp and frame id of the frame
     range_doppler  sensor_msgs/Image   out  only with imaging.range_doppler_map: 32FC1, dB;
                                             height = range bins (row 0 at DC), width =
                                             Doppler bins (zero velocity at column width / 2)
