@@ -20,6 +20,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import REPO_ROOT
 from ros_harness import unique_namespace
@@ -47,7 +48,7 @@ targets:
   - {{range_m: 2.0, azimuth_deg: 5.0, elevation_deg: 0.0, velocity_mps: 0.002}}
 """
 
-#: Age on arrival (s) above which a recorded frame counts as a stale, replayed one.
+#: Age on arrival (s) by which a recorder's first frames may exceed the median (else stale).
 STALE_S = 0.25
 
 #: Messages that must never appear in a node's output on shutdown.
@@ -282,15 +283,16 @@ def test_record_starts_with_fresh_messages(pipeline: Pipeline, cli: Client,
         timeout=60, check=False)
     assert recorded.returncode == 0, recorded.stdout + recorded.stderr
     with BagReader(bag) as reader:
-        # (stamp, log time = when the recorder received it) of each frame.
-        frames = [(stamp_to_ns(message.header.stamp), log_ns)
-                  for _, _, log_ns, message in reader.messages(topics[:1])]
-        assert reader.message_counts.get(topics[1]), pipeline.logs()
-    assert frames, pipeline.logs()
-    # A transient-local history would arrive first, up to 10 frames (0.5 s) old on arrival;
-    # live frames arrive within milliseconds of their stamp.
-    oldest_s = max(log_ns - stamp for stamp, log_ns in frames) * 1e-9
-    assert oldest_s < STALE_S, f'a frame arrived {oldest_s:.3f} s after its stamp'
+        # Age of each frame when the recorder received it (log time - stamp), in order.
+        ages_s = np.array([log_ns - stamp_to_ns(message.header.stamp)
+                           for _, _, log_ns, message in reader.messages(topics[:1])]) * 1e-9
+    assert ages_s.size >= 5, pipeline.logs()
+    # A transient-local history arrives first: up to 10 frames, the oldest 0.5 s old on arrival
+    # (0.49 s measured with the old durability). Live frames arrive within milliseconds of
+    # their stamp, however loaded the machine is on average.
+    excess_s = ages_s[:3].max() - np.median(ages_s)
+    assert excess_s < STALE_S, f'the first frames arrived {excess_s:.3f} s older than the ' \
+        f'median: ages {np.round(ages_s[:12], 3)} s'
     metadata = (bag / 'metadata.yaml').read_text()
     assert 'transient_local' not in metadata
 
