@@ -8,6 +8,7 @@ must follow the simulated motion; ``--plot`` must write every picture.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -193,6 +194,30 @@ def test_tracking_pictures(tracking_run: tuple[Path, Path, Path]) -> None:
     for name in ('etbf_trajectory.png', 'motion.png'):
         assert (plots / name).stat().st_size > 10_000, name
     assert not (plots / 'point_cloud.png').exists()  # one channel: no imaging
+
+
+def test_track_without_a_periodic_estimate_says_why(
+        tracking_run: tuple[Path, Path, Path], tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    # One segment of about 10 s (the Table 2 scene), a 100 s window: half of it (50 s) is never
+    # reached. The summary said nothing; a user could not tell why no breathing rate came out.
+    raw, _, _ = tracking_run
+    params = tmp_path / 'params.yaml'
+    params.write_text('tracking:\n  periodic_window_s: 100.0\n')
+    capsys.readouterr()
+    assert main(['process', str(raw), '--out', str(tmp_path / 'out'), '--track', '--no-image',
+                 '--params', str(params)]) == 0
+    line = next(line for line in capsys.readouterr().out.splitlines()
+                if 'track 0 periodic' in line)
+    match = re.search(r'no estimate: the longest segment spans ([0-9.]+) s, one needs '
+                      r'([0-9.]+) s', line)
+    assert match is not None, line
+    longest, needed = float(match[1]), float(match[2])
+    assert needed == 50.0
+    with BagReader(tmp_path / 'out') as reader:
+        stamps = [msgs.stamp_ns(m.header.stamp) * 1e-9
+                  for _, _, _, m in reader.messages(['/radar/displacement'])]
+    assert longest == pytest.approx(max(stamps) - min(stamps), abs=0.05)
 
 
 @pytest.fixture(scope='module')

@@ -64,7 +64,12 @@ from fmcw_radar.core.io import messages as msgs
 from fmcw_radar.core.io.mcap_integrity import DamagedChunk
 from fmcw_radar.core.io.mcap_salvage import describe_truncation
 from fmcw_radar.core.offline.collect import PlotCollector
-from fmcw_radar.core.tracking.periodic import PeriodicEstimate, PeriodicTracks, vital_signs
+from fmcw_radar.core.tracking.periodic import (
+    MIN_FILL,
+    PeriodicEstimate,
+    PeriodicTracks,
+    vital_signs,
+)
 from fmcw_radar.core.tracking.reasons import InvalidReason, ReasonTally
 
 if TYPE_CHECKING:  # imported when a run needs them (imaging pulls in scipy)
@@ -142,6 +147,10 @@ class TrackStats:
     segments: int = 0
     periodic: PeriodicEstimate | None = None
     vital: tuple[float, float, float, float] | None = None
+    #: First and last time (s) of the valid samples of each segment.
+    segment_spans_s: dict[int, tuple[float, float]] = field(default_factory=dict)
+    #: One segment must span this long for a periodic estimate (half the window, s).
+    periodic_needs_s: float = np.nan
 
 
 @dataclass
@@ -208,6 +217,12 @@ class ProcessSummary:
                 if stats.periodic is not None:
                     rows.append((f'  track {stats.track_id} periodic',
                                  _periodic_text(stats.periodic, stats.vital)))
+                elif stats.segment_spans_s and np.isfinite(stats.periodic_needs_s):
+                    longest = max(last - first for first, last in stats.segment_spans_s.values())
+                    rows.append((f'  track {stats.track_id} periodic',
+                                 f'no estimate: the longest segment spans {longest:.1f} s, one '
+                                 f'needs {stats.periodic_needs_s:.1f} s (half of '
+                                 'tracking.periodic_window_s)'))
         rows.append(('wall time', f'{self.wall_s:.2f} s'
                      + (f' ({self.wall_s / self.frames * 1e3:.2f} ms per frame)'
                         if self.frames else '')))
@@ -461,6 +476,11 @@ def _write_track(writer: BagWriter, frame: RadarFrame, frame_id: str, output: Tr
     finite = displacement[np.isfinite(displacement)]
     stats.messages += int(finite.size)
     stats.segments = max(stats.segments, int(output.segment) + 1)
+    times = np.asarray(output.times_s, dtype=np.float64)[np.isfinite(displacement)]
+    if times.size:
+        first, last = stats.segment_spans_s.get(int(output.segment), (float(times[0]),) * 2)
+        stats.segment_spans_s[int(output.segment)] = (min(first, float(times.min())),
+                                                      max(last, float(times.max())))
     if finite.size:
         stats.displacement_min_m = min(stats.displacement_min_m, float(finite.min()))
         stats.displacement_max_m = max(stats.displacement_max_m, float(finite.max()))
@@ -673,6 +693,7 @@ class _Run:
                 continue  # one series per track: the first tracked channel
             track_id = int(output.track_id)
             stats = self.summary.tracks.setdefault(track_id, TrackStats(track_id))
+            stats.periodic_needs_s = MIN_FILL * tracker.params.periodic_window_s
             _write_track(writer, item.frame, item.frame_id, output, stats,
                          self.summary.topic_counts)
         if self.periodic is None:
