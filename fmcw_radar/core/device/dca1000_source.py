@@ -103,8 +103,10 @@ IDLE_EXPIRE_S = 0.1
 POLL_NS = 100_000_000
 #: Senders remembered for the "datagram from an unexpected sender" message.
 MAX_REPORTED_SENDERS = 16
-#: Datagrams read per ``Dca1000Link.read`` at most (what is queued; ~94 kB of buffer).
-BATCH_DATAGRAMS = 64
+#: Datagrams read per ``Dca1000Link.read`` at most (of what is queued): the per-read cost
+#: (~4 us) is shared, and a frame completed early in a batch waits for at most 15 more
+#: ``recvfrom_into`` calls (tens of us) before it is handed out.
+BATCH_DATAGRAMS = 16
 #: One datagram slot: the largest valid data packet plus one byte (a full slot = too long).
 SLOT_BYTES = DATA_HEADER_LENGTH + MAX_DATA_PAYLOAD + 1
 #: Wait for data of one read while streaming (s), and for the tail after ``finish()``.

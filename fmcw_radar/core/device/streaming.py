@@ -415,25 +415,31 @@ class StreamingSource(Generic[Chunk]):
             if chunk is None or _empty(chunk):
                 if idle is not None:
                     with self._lock:
-                        self._accept(idle(), self.context.clock_ns(), time.monotonic_ns())
+                        expired = idle()
+                        if expired:
+                            self._accept(expired, self.context.clock_ns(), time.monotonic_ns())
                 self._deliver()
                 continue
             self._feed(chunk)
             self._deliver()
 
     def _feed(self, chunk: Chunk) -> None:
-        received_ns = self.context.clock_ns()
-        now_ns = time.monotonic_ns()
+        read_ns = time.monotonic_ns()
         with self._lock:
             self.bytes_read += _chunk_bytes(chunk)
             self._last_data = time.monotonic()
-            self._accept(self.decoder.feed(chunk), received_ns, now_ns)
+            items = self.decoder.feed(chunk)
+            if items:      # the host clock is read once per chunk that completed frames
+                self._accept(items, self.context.clock_ns(), time.monotonic_ns(), read_ns)
 
-    def _accept(self, items: list[DecodedFrame], received_ns: int, now_ns: int) -> None:
+    def _accept(self, items: list[DecodedFrame], received_ns: int, now_ns: int,
+                read_ns: int | None = None) -> None:
         """Observe and hold decoded frames (under the lock); ``received_ns`` (host clock) and
-        ``now_ns`` (monotonic) are the same instant: a frame's own arrival is mapped back."""
+        ``now_ns`` (monotonic) are the same instant: a frame's arrival (its own, else
+        ``read_ns``, the monotonic time its chunk was read, else now) is mapped back."""
+        default_ns = now_ns if read_ns is None else read_ns
         for item in items:
-            arrival_ns = now_ns if item.arrival_ns is None else item.arrival_ns
+            arrival_ns = default_ns if item.arrival_ns is None else item.arrival_ns
             if self._last_device_ns is not None and item.device_ns < self._last_device_ns:
                 self._release()        # device restart: stamp what the old clock held
                 self.clock.reset()
@@ -457,6 +463,8 @@ class StreamingSource(Generic[Chunk]):
 
     def _deliver(self) -> None:
         """Hand out held frames once the offset window holds ``clock_warmup`` frames."""
+        if not self._pending and not self._ready:
+            return                 # the common case between frames (only this thread fills them)
         with self._lock:
             if self._pending and (self.clock.observed >= self.clock_warmup or
                                   time.monotonic() - self._pending_since > WARMUP_MAX_S):
