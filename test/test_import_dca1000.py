@@ -222,6 +222,9 @@ def test_truncated_capture_keeps_complete_frames(tmp_path: Path, capsys) -> None
     ({'profileCfg': '0 60 100'}, 'at least 11'),
     ({'frameCfg': '0 2 8 0 1 1 0'}, 'frame_period_s'),
     ({'sensorStart': 'x\nadvFrameCfg 1 0 0 1 0'}, 'advanced'),
+    ({'adcCfg': '1 1'}, 'adcCfg.numADCBits'),    # 14-bit words are not sign-extended
+    ({'adcCfg': '0 1'}, 'adcCfg.numADCBits'),
+    ({'adcbufCfg': '-1 0 1 0 1'}, 'adcbufCfg.chanInterleave'),  # RX interleaved per sample
 ])
 def test_invalid_cfg_raises_config_error(replace: dict, match: str) -> None:
     text = cfg_text(**replace)

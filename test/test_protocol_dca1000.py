@@ -80,8 +80,10 @@ def test_cfgs_the_card_cannot_stream_are_refused(replace: dict, key: str) -> Non
     try:
         cfg = parse_mmwave_cfg(text)
         config, _, _ = config_from_mmwave_cfg(cfg)
-    except ConfigError as error:     # RadarConfig's own limits may refuse it first
-        assert key == 'frameCfg.periodicity', error
+    except ConfigError as error:
+        # RadarConfig's own limits may refuse the period first; the sample width and the
+        # interleaving are refused for imports too, under the same key.
+        assert error.key == key or key == 'frameCfg.periodicity', error
         return
     with pytest.raises(ConfigError) as caught:
         check_streaming_cfg(cfg, config)

@@ -15,7 +15,8 @@ line). docs/recordings.md describes the fields used.
   chirps per TX = loops, frame period = periodicity; ``frames`` (0: endless) is what a capture
   should hold.
 - ``channelCfg rxMask txMask cascading``: enabled RX (their count and order) and TX.
-- ``adcCfg bits format``: ``format`` 0 real, 1 or 2 complex (default complex).
+- ``adcCfg bits format``: ``format`` 0 real, 1 or 2 complex (default complex); ``bits`` must
+  be 2 (16-bit samples). ``adcbufCfg``'s chanInterleave must be 1 (non-interleaved).
 - ``adcbufCfg subFrame outputFmt sampleSwap chanInterleave chirpThreshold``: ``sampleSwap``
   decides the I/Q order in the stream (:func:`resolve_iq_order`).
 - ``lvdsStreamCfg subFrame enableHeader dataFmt enableSW``: raw ADC streaming to the DCA1000.
@@ -323,6 +324,18 @@ def config_from_mmwave_cfg(cfg: MmwaveCfg | str, source: str = '<cfg>',
     start_ghz, idle_us, adc_start_us, ramp_end_us = profile[1:5]
     slope_mhz_us, samples, rate_ksps = profile[7], profile[9], profile[10]
     complex_samples = cfg.adc is None or int(cfg.adc[1]) != 0
+    if cfg.adc is not None and int(cfg.adc[0]) != 2:
+        # 12- and 14-bit captures are not sign-extended words (TI's reader corrects them in
+        # software): decoding them as int16 would silently turn negative samples positive.
+        raise ConfigError('adcCfg.numADCBits', cfg.adc[0],
+                          '2 (16-bit samples; 0 = 12-bit and 1 = 14-bit are not decoded)',
+                          source)
+    if cfg.adcbuf is not None and len(cfg.adcbuf) >= 4:
+        fields = cfg.adcbuf if len(cfg.adcbuf) >= 5 else (-1.0, *cfg.adcbuf)
+        if int(fields[3]) != 1:
+            # Interleaved samples (RX0 RX1 RX2 RX3 per sample) are not the layout decoded here.
+            raise ConfigError('adcbufCfg.chanInterleave', int(fields[3]),
+                              '1 (non-interleaved: each RX\'s samples in a block)', source)
     antenna, layout_note = _antenna_layout(sorted(set(slot_tx)), rx_enabled)
     document = {
         'name': name,
