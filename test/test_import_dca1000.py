@@ -164,6 +164,27 @@ def test_simulated_capture_round_trips_through_a_bag_exactly(tmp_path: Path,
     np.testing.assert_array_equal(np.stack([frame.samples for _, frame in read]), counts)
 
 
+def test_offset_binary_capture_is_reported(tmp_path: Path, capsys) -> None:
+    """Words written offset-binary (sign bit flipped, as a public AWR1243 capture holds them)
+    read as int16 sit at the rails: a signal of +-2000 counts becomes +-32768 +- 2000. The
+    import said nothing and the pictures showed 130 dB of garbage; now it warns."""
+    config, _, _ = config_from_mmwave_cfg(ISK_CFG)
+    counts = simulated_counts(config)
+    signed = tmp_path / 'signed.bin'
+    write_dca1000_capture(signed, counts, config)
+    offset = tmp_path / 'offset.bin'
+    offset.write_bytes((np.fromfile(signed, '<u2') ^ 0x8000).astype('<u2').tobytes())
+    cfg = write_cfg(tmp_path)
+    assert load_dca1000_capture(signed, cfg).warnings == []
+    warnings = load_dca1000_capture(offset, cfg, load=False).warnings
+    assert len(warnings) == 1 and 'int16 rails' in warnings[0] and 'offset binary' in warnings[0]
+    share = float(warnings[0].split('%')[0])
+    assert share > 90
+    assert main(['import', str(offset), '--format', 'dca1000', '--cfg', str(cfg),
+                 '--out', str(tmp_path / 'bag')]) == 0
+    assert 'int16 rails' in capsys.readouterr().err
+
+
 def test_real_only_capture(tmp_path: Path) -> None:
     text = cfg_text(adcCfg='2 0')
     config, complex_samples, _ = config_from_mmwave_cfg(text)

@@ -87,6 +87,34 @@ def iter_dca1000_frames(path: str | os.PathLike[str], config: RadarConfig, *,
                                  sequence=index)
 
 
+#: A word at least this far from zero is near the int16 rails (92 % of full scale).
+RAIL_COUNTS = 30_000
+
+#: Share of near-rail words above which the capture is reported: a 16-bit ADC signal lives far
+#: below full scale, while offset-binary or unsigned words read as int16 sit at the rails.
+RAIL_WARNING_SHARE = 0.25
+
+
+def rail_warning(path: str | os.PathLike[str], size: int, frame_bytes: int,
+                 batch_frames: int = 16) -> str | None:
+    """A warning when most words of the capture's first frames sit at the int16 rails.
+
+    Reads at most ``batch_frames`` frames (bounded, whatever the file size).
+    """
+    count = min(size // frame_bytes, batch_frames)
+    with Path(path).open('rb') as stream:
+        words = np.frombuffer(stream.read(count * frame_bytes), dtype='<i2')
+    if words.size == 0:
+        return None
+    share = float(np.count_nonzero(np.abs(words.astype(np.int32)) >= RAIL_COUNTS)) / words.size
+    if share <= RAIL_WARNING_SHARE:
+        return None
+    return (f'{share:.0%} of the samples of the first {count} frames lie at the int16 rails '
+            f'(|x| >= {RAIL_COUNTS}): the ADC is saturated, or the file does not hold signed '
+            '16-bit samples (offset binary, another format or layout); what is imported is '
+            'not the radar signal')
+
+
 def frame_count_warning(cfg: MmwaveCfg, config: RadarConfig, size: int) -> str | None:
     """A message when the file does not hold the ``frameCfg`` frame count, else None.
 
@@ -185,6 +213,9 @@ def load_dca1000_capture(bin_path: str | os.PathLike[str], cfg_path: str | os.Pa
                              f'{frame_bytes} bytes {config.frame_shape}')
     if complete > MAX_FRAMES:
         raise RecordingError(f'{bin_path}: {complete} frames, at most {MAX_FRAMES} accepted')
+    at_rails = rail_warning(bin_path, size, frame_bytes)
+    if at_rails is not None:
+        warnings.append(at_rails)
     def stream() -> Iterator[RadarFrame]:
         return iter_dca1000_frames(bin_path, config, start_ns=start_ns, iq_swap=iq_swap,
                                    board=board, rx_antennas=rx_antennas(cfg))
