@@ -519,3 +519,60 @@ def test_capture_marks_zero_filled_frames_in_the_bag(tmp_path: Path, capsys) -> 
     zero_filled = {frame.stamp_ns for frame in written if frame.samples.tobytes() not in reference}
     assert zero_filled and marked == zero_filled
     assert len(written) - len(zero_filled) == 25          # --frames counts complete ones
+
+
+def test_the_link_reads_what_is_queued_in_batches_and_the_decoder_places_it(
+        tmp_path: Path) -> None:
+    import socket
+
+    from dca1000_harness import card_address, free_ports
+
+    from fmcw_radar.core.device.dca1000_source import (
+        BATCH_DATAGRAMS,
+        Dca1000Counters,
+        Dca1000Decoder,
+        Dca1000Endpoints,
+        Dca1000Link,
+    )
+    from fmcw_radar.core.protocol.dca1000 import encode_data_packet, frame_bytes
+    from fmcw_radar.core.protocol.mmwave_cfg import config_from_mmwave_cfg, parse_mmwave_cfg
+    cfg = parse_mmwave_cfg(LIVE_CFG, 'live.cfg')
+    config = config_from_mmwave_cfg(cfg)[0]
+    card_ip = card_address(int(time.monotonic_ns() % 997))
+    config_port, data_port = free_ports()
+    endpoints = Dca1000Endpoints(
+        cli_port='', cli_baud=115_200, host_ip='127.0.0.1', fpga_ip=card_ip,
+        config_port=config_port, data_port=data_port, receive_buffer_bytes=1 << 20,
+        packet_delay_us=25.0, cli_timeout_s=1.0, start_timeout_s=1.0, card_timeout_s=0.1,
+        card_attempts=1, stall_timeout_s=0.0)
+    counters = Dca1000Counters()
+    link = Dca1000Link(cfg, endpoints, 'test card', counters, lambda level, message: None)
+    link._open_data_socket()
+    decoder = Dca1000Decoder(cfg, config, counters, iq_swap=False, board=None, ring_frames=4,
+                             publish_incomplete=False, hardware_id='test card',
+                             on_event=lambda level, message: None)
+    decoder.reset()
+    size = frame_bytes(config)
+    payload = 1456
+    packets = -(-2 * size // payload)                 # two whole frames, the last one partial
+    card = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    card.bind((card_ip, data_port))
+    try:
+        for index in range(packets):
+            start = index * payload
+            card.sendto(encode_data_packet(index, start, bytes(min(payload, 2 * size - start))),
+                        ('127.0.0.1', data_port))
+        card.sendto(b'\x01\x02', ('127.0.0.1', data_port))            # malformed
+        time.sleep(0.05)
+        counts, frames = [], []
+        while (batch := link.read()) is not None:
+            counts.append(batch.count)
+            frames += decoder.feed(batch)
+    finally:
+        card.close()
+        link.close()
+    assert sum(counts) == packets + 1 and max(counts) == BATCH_DATAGRAMS
+    assert [frame.sequence for frame in frames] == [0, 1]
+    assert frames[1].device_ns == round(config.frame_period_s * 1e9)
+    assert frames[0].arrival_ns < frames[1].arrival_ns        # per datagram, not per batch
+    assert counters.malformed_packets == 1 and decoder.counters().corrupt == 1

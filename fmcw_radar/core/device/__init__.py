@@ -1,8 +1,8 @@
 """Front ends without ROS: one frame-source interface, its sources, the clock and the emulator.
 
 :func:`open_source` builds any source of :data:`SOURCES` from the driver settings
-(:mod:`fmcw_radar.core.device.source`); live sources are :class:`StreamingSource` (a link and a
-decoder, :mod:`fmcw_radar.core.device.streaming`).
+(:mod:`fmcw_radar.core.device.source`); live sources (serial, DCA1000, Infineon SDK) are one
+:class:`StreamingSource` each, over a link and a decoder (:mod:`fmcw_radar.core.device.streaming`).
 """
 
 from fmcw_radar.core.device.clock import DeviceClock
