@@ -347,6 +347,29 @@ def test_board_on_the_command_line(tmp_path: Path, capsys) -> None:
     assert 'iwr6843isk' in capsys.readouterr().err
 
 
+def test_board_with_tx1_and_tx3_only(tmp_path: Path) -> None:
+    """The xWR18xx demo's 2-TX profile (channelCfg TX mask 5: TX1 and TX3, as a public
+    IWR1843 capture of mmwave-capture-std uses) with --board iwr1843boost: the board got one
+    antenna per TDM slot (TX1, TX2) while the slots name TX bits 0 and 2, so the bag's
+    /radar/config could not be read back ("tx_order = [0, 2] ... in 0..1")."""
+    text = cfg_text(channelCfg='15 5 0', chirpCfg='', frameCfg='0 1 8 0 50 1 0') + \
+        'chirpCfg 0 0 0 0 0 0 0 1\nchirpCfg 1 1 0 0 0 0 0 4\n'
+    config, _, _ = config_from_mmwave_cfg(text, board='iwr1843boost')
+    assert config.tx_order == (0, 2)
+    counts = simulated_counts(config, num_frames=1)
+    capture = tmp_path / 'adc_data.bin'
+    write_dca1000_capture(capture, counts, config)
+    assert main(['import', str(capture), '--format', 'dca1000', '--cfg',
+                 str(write_cfg(tmp_path, text)), '--board', 'iwr1843boost', '--quiet',
+                 '--out', str(tmp_path / 'bag')]) == 0
+    with BagReader(tmp_path / 'bag') as reader:
+        assert reader.config() == config
+    # TX1 and TX3 sit two wavelengths apart: an 8-element half-wavelength azimuth row.
+    virtual = config.virtual_positions_m / (config.wavelength_m / 2)
+    np.testing.assert_allclose(np.sort(virtual[:, 1]), np.arange(8.0), atol=1e-9)
+    np.testing.assert_allclose(virtual[:, 2], virtual[0, 2])
+
+
 # ---- import checks (issue 13 section 5) -------------------------------------------------------
 def test_frame_count_of_frame_cfg_is_checked_against_the_file(tmp_path: Path, capsys) -> None:
     config, _, _ = config_from_mmwave_cfg(ISK_CFG)

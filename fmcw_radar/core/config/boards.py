@@ -180,7 +180,9 @@ def apply_board(config: RadarConfig, board: str | Board,
     """
     preset = get_board(board) if isinstance(board, str) else board
     if tx_antennas is None:
-        tx_antennas = tuple(range(config.num_tx))
+        # As many as the configuration has TX positions, not TDM slots: the slots name TX
+        # indices (a .cfg's TX bits), and TX1 + TX3 alone are slots (0, 2) of three positions.
+        tx_antennas = tuple(range(len(config.antenna.tx_positions) // 3))
     if rx_antennas is None:
         rx_antennas = tuple(range(config.num_rx))
     antenna = preset.antenna(tuple(tx_antennas), tuple(rx_antennas))
