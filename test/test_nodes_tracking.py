@@ -14,9 +14,11 @@ from fmcw_radar.core.tracking.params import TrackingParams
 from fmcw_radar.core.tracking.tracker import Tracker
 from fmcw_radar.nodes.diagnostics import ERROR, level_of, status_values
 from fmcw_radar.nodes.messages import stamp_to_ns
-from fmcw_radar.nodes.tracking_node import TrackingNode, sample_stamps_ns
+from fmcw_radar.nodes.tracking_node import TrackingNode
 
 DURATION_S = 6.0
+#: A wall-clock start (s since the epoch), where float64 seconds resolve only 0.24 us.
+START_TIME_S = 1.8e9
 TARGETS = (Target(range_m=1.5, velocity_mps=0.01), Target(range_m=4.0, amplitude=0.8,
                                                           velocity_mps=-0.02))
 #: Sanity bound of the node check (the tracking tests hold the 0.05 mm accuracy of the issue,
@@ -33,7 +35,7 @@ def graph():
 @pytest.fixture(scope='module')
 def simulated():
     config = load_radar_config('bgt24_24ghz')
-    scenario = Scenario(radar=config, duration_s=DURATION_S, seed=5,
+    scenario = Scenario(radar=config, duration_s=DURATION_S, seed=5, start_time_s=START_TIME_S,
                         noise=Noise(power_dbw=-20.0), targets=TARGETS)
     simulator = Simulator(scenario, config)
     frames = [simulator.frame(i) for i in range(simulator.num_frames)]
@@ -75,18 +77,17 @@ def test_outputs_per_chirp_for_two_tracks_follow_the_core_and_the_truth(
         for output in tracker.update(frame):
             expected[output.track_id].append((frame, output))
 
-    def series(track: int, name: str, times: str = 'times_s') -> tuple[np.ndarray, np.ndarray]:
+    def series(track: int, name: str, times: str = 'stamps_ns') -> tuple[np.ndarray, np.ndarray]:
         values = np.concatenate([getattr(o, name) for _, o in expected[track]])
-        stamps = np.concatenate([sample_stamps_ns(f, getattr(o, times))
-                                 for f, o in expected[track]])
+        stamps = np.concatenate([getattr(o, times) for _, o in expected[track]])
         finite = np.isfinite(values)  # NaN (velocity before its window filled) is not sent
         return values[finite], stamps[finite]
 
     chirps = config.chirps_per_frame * len(frames)
     want = {(track, topic): series(track, name, times)[0].size for track in (0, 1)
-            for topic, name, times in (('displacement', 'displacement_m', 'times_s'),
-                                       ('velocity', 'velocity_mps', 'velocity_times_s'),
-                                       ('target_range', 'range_m', 'times_s'))}
+            for topic, name, times in (('displacement', 'displacement_m', 'stamps_ns'),
+                                       ('velocity', 'velocity_mps', 'velocity_stamps_ns'),
+                                       ('target_range', 'range_m', 'stamps_ns'))}
     assert want[0, 'displacement'] == chirps
     wait_until(lambda: all(len(topics[key]) == count for key, count in want.items()), 10.0,
                f'samples on every topic: {want}')
@@ -95,9 +96,13 @@ def test_outputs_per_chirp_for_two_tracks_follow_the_core_and_the_truth(
         velocity = topics[track, 'velocity'].snapshot()
         target_range = topics[track, 'target_range'].snapshot()
         want_d, stamps = series(track, 'displacement_m')
-        want_v, velocity_stamps = series(track, 'velocity_mps', 'velocity_times_s')
+        want_v, velocity_stamps = series(track, 'velocity_mps', 'velocity_stamps_ns')
         want_r, _ = series(track, 'range_m')
-        # Stamped per chirp at acquisition time (the frame's clock), as the core computed.
+        # Stamped per chirp at acquisition time (the frame's clock), as the core computed:
+        # exactly the frame stamp plus the chirp's offset, at a wall-clock epoch.
+        chirp_stamps = np.concatenate([f.stamp_ns + np.rint(
+            config.chirp_start_times_s[:, 0] * 1e9).astype(np.int64) for f in frames])
+        assert stamps.tolist() == chirp_stamps.tolist()
         assert [stamp_to_ns(m.header.stamp) for m in displacement] == stamps.tolist()
         assert [stamp_to_ns(m.header.stamp) for m in velocity] == velocity_stamps.tolist()
         assert np.all(np.diff(stamps) > 0)

@@ -161,11 +161,10 @@ def test_track_topics_types_and_chirp_stamps(tracking_run: tuple[Path, Path, Pat
                   for name in ('displacement', 'velocity', 'target_range')}
     assert stamps['displacement'].size > 0.5 * chirp_stamps.size
     np.testing.assert_array_equal(stamps['target_range'], stamps['displacement'])
-    # Displacement and range are stamped at the acquisition time of a chirp, to the resolution
-    # of the tracker's float64 absolute times (2.4e-7 s at wall-clock stamps, `simulate`'s
-    # default).
-    nearest = np.abs(stamps['displacement'][:, None] - chirp_stamps[None, :]).min(axis=1)
-    assert nearest.max() <= 300
+    # Displacement and range are stamped exactly at the acquisition time of a chirp (integer
+    # ns), at wall-clock stamps (`simulate`'s default: where float64 seconds resolve 2.4e-7 s).
+    assert frame_stamps[0] > 1e18
+    assert np.all(np.isin(stamps['displacement'], chirp_stamps))
     # The mean velocity over the 0.3 s window ending at a chirp describes the window centre.
     velocity = stamps['velocity']
     assert 0 < velocity.size <= stamps['displacement'].size and np.all(np.diff(velocity) > 0)

@@ -59,10 +59,14 @@ class RadarFrame:
     missing_bytes: int = 0
 
     def chirp_times_s(self, config: RadarConfig) -> np.ndarray:
-        """Absolute start time of each chirp, shape (chirps, num_tx), seconds."""
-        offsets = config.chirp_start_times_s if self.chirp_offsets_s is None \
+        """Absolute start time of each chirp, shape (chirps, num_tx), seconds (float64: about
+        0.24 us resolution at wall-clock stamps; exact stamps from :meth:`chirp_offsets`)."""
+        return self.stamp_ns * 1e-9 + self.chirp_offsets(config)
+
+    def chirp_offsets(self, config: RadarConfig) -> np.ndarray:
+        """Start of each chirp relative to ``stamp_ns``, shape (chirps, num_tx), seconds."""
+        return config.chirp_start_times_s if self.chirp_offsets_s is None \
             else self.chirp_offsets_s
-        return self.stamp_ns * 1e-9 + offsets
 
     def check(self, config: RadarConfig) -> None:
         """Raise FrameError unless shape, dtype and values agree with ``config``

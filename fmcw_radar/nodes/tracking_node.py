@@ -27,7 +27,9 @@ tracks, else ``tracking.max_tracks``; at most 16) exist from start-up, so ``ros2
 finds them before the first valid sample; a parameter update asking for more tracks adds theirs.
 
 One message per output sample of the tracker (per chirp, or per output sample when the
-tracker decimates), stamped with that sample's acquisition time; ``max_output_rate_hz`` thins
+tracker decimates), stamped with that sample's acquisition time, exact to the ns
+(``TrackOutput.stamps_ns``: frame stamp + chirp offset; velocity: ``velocity_stamps_ns``, the
+window centre); ``max_output_rate_hz`` thins
 them for slow consumers. Samples of an invalid track output (too weak, saturated) are not
 published; the reason is held in diagnostics.
 
@@ -53,7 +55,12 @@ from rclpy.publisher import Publisher
 from fmcw_radar.core.config import RadarConfig
 from fmcw_radar.core.frame import RadarFrame
 from fmcw_radar.core.tracking import Tracker, TrackingParams, TrackOutput
-from fmcw_radar.core.tracking.periodic import PeriodicEstimate, PeriodicTracks, vital_signs
+from fmcw_radar.core.tracking.periodic import (
+    PeriodicEstimate,
+    PeriodicTracks,
+    estimate_stamp_ns,
+    vital_signs,
+)
 from fmcw_radar.core.tracking.reasons import InvalidReason, ReasonTally
 from fmcw_radar.nodes.diagnostics import WARN
 from fmcw_radar.nodes.frame_input import FrameConsumerNode, run_node
@@ -74,17 +81,6 @@ STARTUP_DEPTH = 256
 def track_topic(track_index: int, name: str) -> str:
     """Relative topic of output ``name`` for track ``track_index`` (0: no prefix)."""
     return name if track_index == 0 else f'track_{track_index}/{name}'
-
-
-def sample_stamps_ns(frame: RadarFrame, times_s: np.ndarray) -> np.ndarray:
-    """Integer nanosecond stamps of output samples at absolute times ``times_s`` (s).
-
-    The offset from the frame stamp is taken in float64 and added to the integer stamp, so the
-    stamps keep the resolution of ``times_s`` itself: float64 seconds since the epoch resolve
-    about 0.24 us at today's wall-clock stamps.
-    """
-    offsets = np.asarray(times_s, dtype=np.float64) - frame.stamp_ns * 1e-9
-    return frame.stamp_ns + np.rint(offsets * 1e9).astype(np.int64)
 
 
 class TrackingNode(FrameConsumerNode[Tracker]):
@@ -203,10 +199,10 @@ class TrackingNode(FrameConsumerNode[Tracker]):
                 problems.append(f'track {track}: {output.reason}')
                 self._count_reason(track, output)
                 continue
-            published += self._publish(track, frame, frame_id, output)
+            published += self._publish(track, frame_id, output)
         for track, estimate in self._periodic_tracks(processor).add(outputs).items():
             if track < MAX_TRACKS:
-                published += self._publish_periodic(track, frame, frame_id, estimate)
+                published += self._publish_periodic(track, frame_id, estimate)
         if problems:
             self.diagnostics.set_condition('tracks', WARN, '; '.join(problems))
         else:
@@ -218,9 +214,9 @@ class TrackingNode(FrameConsumerNode[Tracker]):
             self.diagnostics.set_value('state', 'tracking')
         return published
 
-    def _publish(self, track: int, frame: RadarFrame, frame_id: str,
+    def _publish(self, track: int, frame_id: str,
                  output: TrackOutput) -> int:
-        stamps = sample_stamps_ns(frame, output.times_s)
+        stamps = output.stamps_ns
         chosen = self._selected(track, stamps)
         publishers = self._track_publishers(track, stamps.size)
         # The mean velocity describes the centre of its window, and is stamped there.
@@ -231,7 +227,7 @@ class TrackingNode(FrameConsumerNode[Tracker]):
             (np.asarray(output.displacement_m, dtype=np.float64), stamps,
              Vector3Stamped, set_displacement),
             (np.asarray(output.velocity_mps, dtype=np.float64),
-             sample_stamps_ns(frame, output.velocity_times_s), TwistStamped, _set_velocity),
+             output.velocity_stamps_ns, TwistStamped, _set_velocity),
             (np.asarray(output.range_m, dtype=np.float64), stamps, PointStamped, _set_range),
         )
         published = 0
@@ -250,11 +246,11 @@ class TrackingNode(FrameConsumerNode[Tracker]):
             published += keep.size
         return published
 
-    def _publish_periodic(self, track: int, frame: RadarFrame, frame_id: str,
+    def _publish_periodic(self, track: int, frame_id: str,
                           estimate: PeriodicEstimate) -> int:
         """``vibration`` always, ``vital_signs`` when the breathing rate is confident."""
         vibration, vital = self._periodic_publishers(track)
-        stamp = int(sample_stamps_ns(frame, np.array([estimate.time_s]))[0])
+        stamp = estimate_stamp_ns(estimate)
         message = Vector3Stamped(header=header(stamp, frame_id))
         message.vector.x = float(estimate.dominant_frequency_hz)
         message.vector.y = float(estimate.peak_to_peak_m)

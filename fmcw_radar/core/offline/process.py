@@ -68,6 +68,7 @@ from fmcw_radar.core.tracking.periodic import (
     MIN_FILL,
     PeriodicEstimate,
     PeriodicTracks,
+    estimate_stamp_ns,
     vital_signs,
 )
 from fmcw_radar.core.tracking.reasons import InvalidReason, ReasonTally
@@ -411,22 +412,12 @@ def _input_config(reader: BagReader, fallback: RadarConfig | None,
 
 
 # ---- tracking output ------------------------------------------------------------------------
-def _chirp_stamps_ns(frame: RadarFrame, times_s: np.ndarray) -> np.ndarray:
-    """Nanosecond stamps of absolute chirp times (s), offsets from the frame stamp.
-
-    Exact to the resolution of ``times_s`` itself: float64 seconds since the epoch resolve
-    about 0.24 us at today's wall-clock stamps (to the ns near t = 0).
-    """
-    offsets = np.asarray(times_s, dtype=np.float64) - frame.stamp_ns * 1e-9
-    return frame.stamp_ns + np.rint(offsets * 1e9).astype(np.int64)
-
-
-def _write_track(writer: BagWriter, frame: RadarFrame, frame_id: str, output: TrackOutput,
+def _write_track(writer: BagWriter, frame_id: str, output: TrackOutput,
                  stats: TrackStats, counts: dict[str, int]) -> None:
     """Write one frame's samples of one track: up to three messages per chirp.
 
     Displacement and range are stamped at the chirp's acquisition time; the mean velocity at
-    the centre of its window (``TrackOutput.velocity_times_s``, the time it describes), as the
+    the centre of its window (``TrackOutput.velocity_stamps_ns``, exact ns), as the
     tracking node does. Each series is written where its value is defined (the velocity is NaN
     until its window has filled). Log time is the chirp time: when the value became known.
     """
@@ -437,8 +428,8 @@ def _write_track(writer: BagWriter, frame: RadarFrame, frame_id: str, output: Tr
         stats.reasons.add(failure if failure is not None else
                           InvalidReason('invalid', detail=output.reason or 'no reason given'))
         return
-    chirp_stamps = _chirp_stamps_ns(frame, output.times_s)
-    velocity_stamps = _chirp_stamps_ns(frame, output.velocity_times_s)
+    chirp_stamps = output.stamps_ns
+    velocity_stamps = output.velocity_stamps_ns
     topics = track_topics(int(output.track_id))
     zero = Vector3(x=0.0, y=0.0, z=0.0)
 
@@ -489,13 +480,13 @@ def _write_track(writer: BagWriter, frame: RadarFrame, frame_id: str, output: Tr
         stats.first_range_m = float(ranges[np.isfinite(ranges)][0])
 
 
-def _write_periodic(writer: BagWriter, frame: RadarFrame, frame_id: str, track_id: int,
+def _write_periodic(writer: BagWriter, frame_id: str, track_id: int,
                     estimate: PeriodicEstimate, min_confidence: float, stats: TrackStats,
                     counts: dict[str, int]) -> None:
     """Write one periodic-motion estimate: ``vibration``, and ``vital_signs`` when the
     breathing rate is confident (the tracking node's messages), stamped at the window's end."""
     topics = periodic_topics(track_id)
-    stamp = int(_chirp_stamps_ns(frame, np.array([estimate.time_s]))[0])
+    stamp = estimate_stamp_ns(estimate)
     header = msgs.header(stamp, frame_id)
     vibration = Vector3Stamped(header=header, vector=Vector3(
         x=float(estimate.dominant_frequency_hz), y=float(estimate.peak_to_peak_m),
@@ -694,13 +685,13 @@ class _Run:
             track_id = int(output.track_id)
             stats = self.summary.tracks.setdefault(track_id, TrackStats(track_id))
             stats.periodic_needs_s = MIN_FILL * tracker.params.periodic_window_s
-            _write_track(writer, item.frame, item.frame_id, output, stats,
+            _write_track(writer, item.frame_id, output, stats,
                          self.summary.topic_counts)
         if self.periodic is None:
             self.periodic = PeriodicTracks(tracker.params, self.first_channel)
         for track_id, estimate in self.periodic.add(outputs).items():
             stats = self.summary.tracks.setdefault(track_id, TrackStats(track_id))
-            _write_periodic(writer, item.frame, item.frame_id, track_id, estimate,
+            _write_periodic(writer, item.frame_id, track_id, estimate,
                             tracker.params.vital_min_confidence, stats,
                             self.summary.topic_counts)
             if self.collector is not None:

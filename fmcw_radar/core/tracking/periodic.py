@@ -31,7 +31,7 @@ An estimate is made at most every ``update_s`` and only once the window holds at
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -82,6 +82,9 @@ class PeriodicEstimate:
     frequencies_hz, spectrum_m : ndarray, shape (F,)
         The amplitude spectrum of the detrended displacement (m, sinusoid amplitude scale),
         for plots.
+    stamp_ns : int or None
+        ``time_s`` exactly, in integer nanoseconds: the latest sample's stamp, when the
+        samples came with stamps (:meth:`PeriodicMotion.add`); None otherwise.
     """
 
     time_s: float
@@ -95,6 +98,7 @@ class PeriodicEstimate:
     heart_confidence: float
     frequencies_hz: np.ndarray
     spectrum_m: np.ndarray
+    stamp_ns: int | None = None
 
 
 class PeriodicMotion:
@@ -137,8 +141,8 @@ class PeriodicMotion:
         self._count = np.zeros(0)
         self._next_s = -np.inf
 
-    def add(self, times_s: np.ndarray, displacement_m: np.ndarray, segment: int = 0
-            ) -> PeriodicEstimate | None:
+    def add(self, times_s: np.ndarray, displacement_m: np.ndarray, segment: int = 0,
+            stamps_ns: np.ndarray | None = None) -> PeriodicEstimate | None:
         """Add a frame's samples; a new estimate when one is due.
 
         Parameters
@@ -147,6 +151,8 @@ class PeriodicMotion:
             Sample times (s, increasing) and displacements (m); NaN samples are skipped.
         segment : int
             Segment index of the samples; a change restarts the window.
+        stamps_ns : ndarray of int, shape (n,), optional
+            The samples' exact stamps (ns); the estimate's ``stamp_ns`` is the latest one's.
 
         Returns
         -------
@@ -161,6 +167,7 @@ class PeriodicMotion:
         self._segment = segment
         if not np.any(keep):
             return None
+        latest_stamp = None if stamps_ns is None else int(np.asarray(stamps_ns)[keep][-1])
         times, values = times[keep], values[keep]
         cells = np.floor(times * self.sample_rate_hz).astype(np.int64)
         # Average the frame's samples per cell (one bincount, no loop over samples).
@@ -198,7 +205,10 @@ class PeriodicMotion:
         if latest < self._next_s or span < MIN_FILL * self.window_s:
             return None
         self._next_s = latest + self.update_s
-        return self._estimate(latest)
+        estimate = self._estimate(latest)
+        if estimate is None or latest_stamp is None:
+            return estimate
+        return replace(estimate, stamp_ns=latest_stamp)
 
     def _estimate(self, latest: float) -> PeriodicEstimate | None:
         rate = self.sample_rate_hz
@@ -256,10 +266,19 @@ class PeriodicTracks:
             if output.channel != self.channel or not output.valid:
                 continue
             estimate = self.estimator(output.track_id).add(
-                output.times_s, output.displacement_m, output.segment)
+                output.times_s, output.displacement_m, output.segment,
+                output.stamps_ns if output.stamps_ns.size else None)
             if estimate is not None:
                 estimates[output.track_id] = estimate
         return estimates
+
+
+def estimate_stamp_ns(estimate: PeriodicEstimate) -> int:
+    """Stamp of an estimate (ns): its ``stamp_ns`` (exact) when its samples had stamps, else
+    ``time_s`` rounded to the ns (float64 resolution: about 0.24 us at wall-clock times)."""
+    if estimate.stamp_ns is not None:
+        return int(estimate.stamp_ns)
+    return round(estimate.time_s * 1e9)
 
 
 def vital_signs(estimate: PeriodicEstimate, min_confidence: float

@@ -18,6 +18,12 @@ Per frame and tracked channel (no Python loop over chirps or samples):
    valid samples too long to unwrap through starts a new segment (``TrackOutput.segment``),
    whose displacement restarts at 0 (``channel_track.py``).
 
+Time: the frame stamps are integer nanoseconds since the epoch, where float64 seconds resolve
+only about 0.24 us. The tracker works on float64 seconds since its epoch (the first frame's
+stamp: small numbers, exact to well below 1 ns for years), and stamps each output exactly:
+``TrackOutput.stamps_ns`` = frame stamp + the chirp's offset (and the centroid delay) rounded to
+the ns, ``velocity_stamps_ns`` = that + the window centre's offset.
+
 Timing: the DFT phase of a chirp is ``2 pi tau (f0 + slope t_c)`` with ``t_c`` the centroid of
 the window over the ADC samples, so the wavelength is that of the RF frequency at ``t_c``. The
 values are stamped at the chirp start (``timestamp_at: chirp_start``: stop-and-hop, as the
@@ -41,7 +47,7 @@ from fmcw_radar.core.tracking.bin_selection import (
     usable_bins,
 )
 from fmcw_radar.core.tracking.channel_track import ChannelTrack, TrackSettings
-from fmcw_radar.core.tracking.output import TrackOutput, invalid_output, shift_range
+from fmcw_radar.core.tracking.output import TrackOutput, invalid_output, shift_range, stamped
 from fmcw_radar.core.tracking.params import TrackingParams
 from fmcw_radar.core.tracking.phase import phase_to_displacement
 from fmcw_radar.core.tracking.quality import TrackQuality, saturation_share
@@ -103,6 +109,8 @@ class Tracker:
             if not p.initial_ranges_m else None
         self._candidates: list[Candidate] = []
         self.frames_seen = 0
+        #: Stamp the tracker's times count from: the first frame's (ns).
+        self.epoch_ns: int | None = None
         for track_id, r in enumerate(p.initial_ranges_m):
             self._start_track(track_id, r)
 
@@ -143,15 +151,25 @@ class Tracker:
         if not checked:
             frame.check(self.config)
         self.frames_seen += 1
+        if self.epoch_ns is None:
+            self.epoch_ns = int(frame.stamp_ns)
+        epoch_ns = self.epoch_ns
         samples = frame.samples
-        chirp_times = frame.chirp_times_s(self.config) + self.measurement_delay_s  # (M, tx)
         slot = np.asarray(self.channels) // self.config.num_rx
-        times = chirp_times[:, slot]                                              # (M, C)
+        offsets = (frame.chirp_offsets(self.config) + self.measurement_delay_s)[:, slot]
+        # Exact stamps in integer ns; the DSP's times in seconds since the epoch.
+        stamps = int(frame.stamp_ns) + np.rint(offsets * 1e9).astype(np.int64)    # (M, C)
+        times = (int(frame.stamp_ns) - epoch_ns) * 1e-9 + offsets                # (M, C)
         rail = self.params.adc_rail or None
         saturation = saturation_share(samples, rail)[list(self.channels)]
         if self._acquisition is not None:
-            return self._acquire(self._acquisition, samples, times, saturation)
-        return self._track_frame(samples, times, saturation)
+            outputs = self._acquire(self._acquisition, samples, times, saturation)
+        else:
+            outputs = self._track_frame(samples, times, saturation)
+        # Every output covers this frame's chirps of its channel.
+        channel_index = {ch: i for i, ch in enumerate(self.channels)}
+        return [stamped(output, epoch_ns, stamps[:, channel_index[output.channel]])
+                for output in outputs]
 
     # ---- acquisition -----------------------------------------------------------------------
     def _acquire(self, acquisition: Acquisition, samples: np.ndarray, times: np.ndarray,
