@@ -13,10 +13,10 @@ Method (per estimate, vectorised; the window holds ``window_s`` of one segment):
    ``2 / window`` (slower than two cycles per window is trend), refined by a parabola through
    the log-magnitude of the peak and its neighbours (Gaussian interpolation; the bias with
    Hann and 4x padding is far below 1 % of a bin).
-4. Breathing: the largest local peak in 0.1-0.6 Hz and above ``2 / window`` (as for the
-   dominant frequency; a falling spectrum's band edge is no peak). Its confidence is the
-   share of the detrended signal's power in that peak's main lobe (0..1): near 1 for a
-   breathing person, near 0 for a plate vibrating at 1 Hz or for noise.
+4. Breathing: the largest local peak in 0.1-0.6 Hz (a spectrum falling through the band, as
+   a step's or a drift's, has its largest value at the band's edge, which is no peak). Its
+   confidence is the share of the detrended signal's power in that peak's main lobe (0..1):
+   near 1 for a breathing person, near 0 for a plate vibrating at 1 Hz or for noise.
 5. Heart: the breathing fundamental and its harmonics (``HARMONICS``, least-squares sinusoids at
    exactly ``k f_b``, k = 1..4) are subtracted in the time domain (harmonic rejection: a
    breathing waveform that is not a pure sine puts power at 2 f_b, 3 f_b, ... inside the heart
@@ -396,9 +396,7 @@ def estimate_periodic(values: np.ndarray, rate_hz: float, time_s: float = 0.0,
     # Hann main lobe: +-2 resolution bins of the unpadded spectrum.
     half_width = int(round(2 * (1 / window_s) / step))
     total_power = float(np.sum(spectrum ** 2))
-    # Like the dominant frequency: fewer than two cycles per window cannot be told from trend.
-    breathing, b_index = _peak(frequencies, spectrum, step,
-                               max(BREATHING_BAND_HZ[0], 2 / window_s), BREATHING_BAND_HZ[1])
+    breathing, b_index = _peak(frequencies, spectrum, step, *BREATHING_BAND_HZ)
     breathing_confidence = _lobe_power(spectrum, b_index, half_width) / total_power \
         if b_index >= 0 and total_power > 0 else 0.0
     heart, heart_confidence = float('nan'), 0.0
