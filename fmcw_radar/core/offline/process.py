@@ -651,10 +651,11 @@ class _Run:
         tracker = self.tracker
         if tracker is not None and tracker.acquiring and not self.summary.tracks:
             # The automatic selection never filled its window: say so, not just "tracks 0".
-            span_s = self.summary.frames * self.config.frame_period_s
+            frames = self.summary.frames
+            span_s = frames * self.config.frame_period_s
             self.summary.notes.append(
                 f'tracking: no track: the recording spans {span_s:.2f} s '
-                f'({self.summary.frames} frames), shorter than the '
+                f'({frames} frame{"s" if frames != 1 else ""}), shorter than the '
                 f'{tracker.params.acquisition_s:.1f} s (tracking.acquisition_s) the automatic '
                 'bin selection collects first; lower it or give tracking.initial_ranges_m')
 
