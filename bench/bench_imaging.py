@@ -19,6 +19,7 @@ All measured side by side in one run, one thread (``make bench`` sets OMP_NUM_TH
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import statistics
 import time
@@ -36,6 +37,7 @@ from fmcw_radar.core.imaging.resolution import two_sources_resolved
 from fmcw_radar.core.simulation import Noise, Scenario, Simulator, Target, load_scenario
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
+TITLE = 'Imaging: range CFAR + adaptive-grid SAMV'
 TABLE2_AZIMUTH_DEG = (2.865, 5.322)
 TABLE2_ELEVATION_DEG = -3.111
 #: Paper A Table 3 (MATLAB, Ryzen 7 4800U): coarse / fine power-estimation time, s.
@@ -854,8 +856,15 @@ def scaling_curves(quick: bool = False) -> dict[str, list[tuple[float, float]]]:
     return curves
 
 
-def run(context: BenchContext) -> Section:
+@functools.cache
+def measure(quick: bool) -> tuple[tuple[str, ...], dict[str, Any]]:
+    """Every subsection's body and figures, measured once per process and ``quick`` value.
+
+    ``run`` renders them and bench_report quotes the figures (``bench_report.imaging_figures``),
+    so each imaging claim in "Papers vs this package" is this section's one measurement.
+    """
     start = time.perf_counter()
+    context = BenchContext(figures_dir=REPO_ROOT / 'docs' / 'bench', quick=quick)
     parts, figures = [], {}
     for title, function in (('Latency and throughput', latency_section),
                             ('Clutter removal and the range-Doppler map', clutter_section),
@@ -878,6 +887,11 @@ def run(context: BenchContext) -> Section:
                                                           curves['dense_vs_grid'],
                                                           strict=True)]))
     parts.append(f'_Imaging benchmark ran in {time.perf_counter() - start:.0f} s._')
-    return Section(title='Imaging: range CFAR + adaptive-grid SAMV', body='\n\n'.join(parts),
+    return tuple(parts), figures
+
+
+def run(context: BenchContext) -> Section:
+    parts, figures = measure(context.quick)
+    return Section(title=TITLE, body='\n\n'.join(parts),
                    command='OMP_NUM_THREADS=1 .venv/bin/python -m bench.run_all --only imaging',
-                   figures=figures, order=30)
+                   figures=dict(figures), order=30)

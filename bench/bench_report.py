@@ -1,24 +1,26 @@
 """Papers vs this package: the two papers' reported figures beside ours on the same scenarios,
 and the imaging scaling curves (``docs/bench/imaging_scaling_*.png``).
 
-Every figure of ours is measured here, in this run, by calling the core on the scenario the
-paper describes (simulated: the imaging paper's Table 2 targets, the motion paper's Table 2
-runs and Fig 9-10 velocity profile); where another benchmark section of the same run reports
-the same quantity under a known key, :meth:`PapersSection.finish` shows that figure beside
-ours. The motion paper's rows are the tracking section's own runs (``bench_tracking.paper_runs``:
-the shipped scenes, the runner and metrics of ``core/offline/motion_accuracy.py``, run once per
-process), so each of them shows one figure. The paper figures are quoted from
-../shared/REFERENCE.md.
+Every figure of ours comes from this run, on the scenario the paper describes (simulated: the
+imaging paper's Table 2 targets, the motion paper's Table 2 runs and Fig 9-10 velocity
+profile). Where another benchmark section measures the same quantity, the row quotes that
+section's figure (measured once per process), so each row shows one figure: the imaging rows
+are ``bench_imaging.measure`` (only IAA's resolution and the Tables 4-5 pair, which no other
+section has, are measured here); the motion paper's rows are the tracking section's own runs
+(``bench_tracking.paper_runs``: the shipped scenes, the runner and metrics of
+``core/offline/motion_accuracy.py``). The paper figures are quoted from ../shared/REFERENCE.md.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from bench import bench_imaging
 from bench.bench_tracking import paper_runs
 from bench.common import BenchContext, Section, markdown_table, median_seconds
 from fmcw_radar.core.imaging import ImagingParams, ImagingPipeline
@@ -28,21 +30,6 @@ ORDER = 90
 COMMAND = 'python -m bench.run_all --only report'
 TABLE2_TARGETS = ((5.05, 2.865, -3.111, 1.0), (5.05, 5.322, -3.111, 1.1))
 ESTIMATORS = ('samv2', 'capon', 'music', 'iaa')
-
-#: Other sections' figure keys that measure the same quantity as a row here (by the row's
-#: key); the first one found is quoted beside ours, so a disagreement between two
-#: measurements of one claim shows in the table. The tracking rows have none: they are the
-#: tracking section's own runs (bench_tracking.paper_runs), one figure each.
-PEER_KEYS: dict[str, tuple[str, ...]] = {
-    'imaging.samv2.table2_resolved': ('imaging.table2_resolved_seeds',),
-    'imaging.capon.table2_resolved': ('imaging.table2_capon_merged_seeds',),
-    'imaging.music.table2_resolved': ('imaging.table2_music_merged_seeds',),
-    **{f'imaging.{name}.coarse_ms': (f'imaging.{name}_coarse_s',)
-       for name in ('capon', 'music', 'iaa', 'samv2')},
-    'imaging.dense_speedup': ('imaging.dense_vs_adaptive_ratio',),
-    'imaging.imaging_latency_ms': ('imaging.latency_ms',),
-}
-
 
 # ---- imaging -------------------------------------------------------------------------------
 def two_target_scene(targets: tuple[tuple[float, float, float, float], ...], seed: int,
@@ -95,39 +82,62 @@ def stage_times(pipeline: ImagingPipeline, covariances: np.ndarray, repeat: int
     return coarse, max(total - coarse, 0.0)
 
 
-def measure_imaging(quick: bool) -> dict[str, float]:
-    """Resolution, stage times and latency on the Table 2 scene (and a 4 degree pair)."""
+def imaging_figures(section: Mapping[str, Any]) -> dict[str, float | str]:
+    """The imaging rows' figures, taken from the imaging section's ``figures`` of this run.
+
+    Parameters
+    ----------
+    section : Mapping[str, Any]
+        ``bench_imaging.measure(quick)[1]`` (keys ``imaging.*``).
+
+    Returns
+    -------
+    dict[str, float | str]
+        Row figures without the ``imaging.`` prefix; a figure the section did not produce
+        (e.g. an equal-accuracy count not reached in its sweep) is left out.
+    """
+    seeds = section['imaging.table2_seeds']
+    figures: dict[str, float | str] = {
+        'samv2.table2_resolved': section['imaging.table2_resolved_seeds'] / seeds,
+        'capon.table2_resolved': 1 - section['imaging.table2_capon_merged_seeds'] / seeds,
+        'music.table2_resolved': 1 - section['imaging.table2_music_merged_seeds'] / seeds,
+        'table2_seeds': seeds,
+        'imaging_latency_ms': section['imaging.latency_ms'],
+        'dense_speedup': section['imaging.dense_vs_adaptive_ratio'],
+        'dense_ms': section['imaging.dense_samv_ms'],
+        'adaptive_ms': section['imaging.adaptive_samv_ms'],
+    }
+    for name in ESTIMATORS:
+        figures[f'{name}.coarse_ms'] = section[f'imaging.{name}_coarse_s'] * 1e3
+        figures[f'{name}.fine_ms'] = section[f'imaging.{name}_fine_s'] * 1e3
+    for key in ('equal_accuracy_ratio', 'equal_accuracy_adaptive_iterations',
+                'equal_accuracy_dense_iterations'):
+        if f'imaging.{key}' in section:
+            figures[key] = section[f'imaging.{key}']
+    return figures
+
+
+def measure_imaging(quick: bool) -> dict[str, float | str]:
+    """The imaging rows: the imaging section's figures (``bench_imaging.measure``, once per
+    process), plus what only this table measures: IAA on the Table 2 frames in the pipeline
+    and the Tables 4-5 pair of people (resolution and stage times)."""
+    figures = imaging_figures(bench_imaging.measure(quick)[1])
     seeds = range(5 if quick else 20)
     repeat = 5 if quick else 21
-    figures: dict[str, float] = {}
     table2_frames = [Simulator(two_target_scene(TABLE2_TARGETS, seed)).frame(0).samples
                      for seed in seeds]
     config = Simulator(two_target_scene(TABLE2_TARGETS, 0)).config
-    for name in ESTIMATORS:
-        params = ImagingParams(estimator=name)
-        pipeline = ImagingPipeline(config, params)
-        wins = sum(resolved(pipeline.process(frame).points, TABLE2_TARGETS, params)
-                   for frame in table2_frames)
-        figures[f'{name}.table2_resolved'] = wins / len(table2_frames)
-        covariances = covariances_of(pipeline, table2_frames[0])
-        coarse, fine = stage_times(pipeline, covariances, repeat)
-        figures[f'{name}.coarse_ms'] = coarse * 1e3
-        figures[f'{name}.fine_ms'] = fine * 1e3
-    pipeline = ImagingPipeline(config, ImagingParams())
-    figures['imaging_latency_ms'] = median_seconds(
-        lambda: pipeline.process(table2_frames[0]), repeat=repeat) * 1e3
-    covariances = covariances_of(pipeline, table2_frames[0])
-    dense = median_seconds(lambda: pipeline.imager.dense_spectrum(covariances),
-                           repeat=max(3, repeat // 4))
-    adaptive = median_seconds(lambda: pipeline.imager.image(covariances), repeat=repeat)
-    figures['dense_ms'] = dense * 1e3
-    figures['adaptive_ms'] = adaptive * 1e3
-    figures['dense_speedup'] = dense / adaptive
+    params = ImagingParams(estimator='iaa')
+    pipeline = ImagingPipeline(config, params)
+    figures['iaa.table2_resolved'] = sum(
+        resolved(pipeline.process(frame).points, TABLE2_TARGETS, params)
+        for frame in table2_frames) / len(table2_frames)
     # Imaging paper Tables 4-5: two people 6.5 m away, about 4 degrees apart, walking at
     # different speeds (static ones vanish with the clutter removal). Judged on azimuth (each
     # Doppler component has its own TDM correction; docs/imaging.md measures the elevation).
     people = ((6.5, -2.0, 0.0, 0.4), (6.5, 2.0, 0.0, -0.3))
     params = ImagingParams()
+    pipeline = ImagingPipeline(config, params)
     frames = [Simulator(two_target_scene(people, 100 + seed)).frame(0).samples
               for seed in seeds]
     figures['people_resolved'] = sum(
@@ -280,24 +290,38 @@ def _pct(value: float) -> str:
     return f'{100 * value:.0f} %'
 
 
+def _equal_accuracy(figures: dict[str, Any]) -> str:
+    """The equal-accuracy ratio with the iteration counts it compares."""
+    if 'imaging.equal_accuracy_ratio' not in figures:
+        return 'equal accuracy: not reached in the sweep'
+    return (f'equal accuracy: {figures["imaging.equal_accuracy_ratio"]:.2f}x (adaptive '
+            f'{figures["imaging.equal_accuracy_adaptive_iterations"]} iterations vs dense '
+            f'{figures["imaging.equal_accuracy_dense_iterations"]})')
+
+
 ROWS = [
     Row('Table 2 pair (2.457 deg apart) resolved, SAMV-2', 'resolved (Fig 6-7)',
-        'imaging.samv2.table2_resolved', lambda f: _pct(f['imaging.samv2.table2_resolved']),
-        'Table 2 targets, 20 dB, 20 seeds (5 with --quick): two points, each within 0.05 m '
-        'and one fine step of its target'),
-    Row('Table 2 pair resolved, 2D Capon (in the adaptive-grid pipeline)', 'one merged blob',
+        'imaging.samv2.table2_resolved',
+        lambda f: f'{_pct(f["imaging.samv2.table2_resolved"])} of '
+                  f'{f["imaging.table2_seeds"]:.0f} seeds',
+        'imaging section, "Table 2 over seeds": Table 2 targets, 20 dB, 20 seeds (6 with '
+        '--quick); the pipeline gives exactly two points, each within one fine step of its '
+        'target'),
+    Row('Table 2 pair resolved, 2D Capon (dense spectrum)', 'one merged blob',
         'imaging.capon.table2_resolved', lambda f: _pct(f['imaging.capon.table2_resolved']),
-        'same frames, the pipeline with imaging.estimator switched'),
-    Row('Table 2 pair resolved, 2D MUSIC (in the adaptive-grid pipeline)', 'one merged blob',
+        'same frames and section: two peaks within one fine step, >= 3 dB dip between them'),
+    Row('Table 2 pair resolved, 2D MUSIC (dense spectrum)', 'one merged blob',
         'imaging.music.table2_resolved', lambda f: _pct(f['imaging.music.table2_resolved']),
-        'same frames'),
+        'same frames and section'),
     Row('Table 2 pair resolved, 2D IAA (in the adaptive-grid pipeline)', 'false targets',
         'imaging.iaa.table2_resolved', lambda f: _pct(f['imaging.iaa.table2_resolved']),
-        'same frames'),
+        'measured here only: Table 2 targets, 20 seeds (5 with --quick), imaging.estimator iaa; '
+        'two points, each within 0.05 m and one fine step of its target'),
     *[Row(f'Table 3 coarse / fine power estimation, {name}', paper, f'imaging.{name}.coarse_ms',
           lambda f, name=name: f'{f[f"imaging.{name}.coarse_ms"]:.2f} / '
                                f'{f[f"imaging.{name}.fine_ms"]:.2f} ms',
-          'Table 2 frame, one range bin, one thread')
+          'imaging section, "Estimator times (paper Table 3)": Table 2 bin, coarse 114 '
+          'points, fine = the joint window, one thread')
       for name, paper in (('capon', '3 / 2 ms'), ('music', '5 / 3 ms'),
                           ('iaa', '423 / 1235 ms'), ('samv2', '10 / 48 ms'))],
     Row('Tables 4-5: two people about 4 deg apart, coarse / fine',
@@ -310,19 +334,23 @@ ROWS = [
     Row('Angular resolution', '4 deg kept', 'imaging.people_resolved',
         lambda f: f'{_pct(f["imaging.people_resolved"])} of frames resolve 4 deg; '
                   f'{_pct(f["imaging.samv2.table2_resolved"])} resolve 2.457 deg',
-        'as above, SAMV-2'),
+        'as above and the SAMV-2 Table 2 row'),
     Row('Adaptive grid vs dense-grid SAMV', 'about 10x (abstract), 20x (scenes); dense '
         'about 1 s per frame', 'imaging.dense_speedup',
-        lambda f: f'{f["imaging.dense_speedup"]:.1f}x (dense {f["imaging.dense_ms"]:.1f} ms, '
-                  f'adaptive {f["imaging.adaptive_ms"]:.2f} ms)',
-        'Table 2 frame, same estimator and iterations (SAMV only), dense = whole fine '
-        'lattice. The criterion the package is held to is equal accuracy (each grid at the '
-        'iterations it needs for Table 2 in >= 19 / 20 seeds, angle stage with detection, '
-        '>= 8x asked): "Adaptive grid at equal accuracy" in the imaging section; compiled SAMV '
-        'and the ceiling any implementation reaches: "Adaptive vs dense grid: cost model"'),
+        lambda f: f'{_equal_accuracy(f)}; equal iterations, SAMV only: '
+                  f'{f["imaging.dense_speedup"]:.2f}x '
+                  f'(dense {f["imaging.dense_ms"]:.1f} ms, adaptive '
+                  f'{f["imaging.adaptive_ms"]:.2f} ms)',
+        'imaging section. Equal accuracy (the criterion the package is held to, >= 8x asked): '
+        'each grid at the iterations it needs for Table 2 in >= 19 / 20 seeds ("points" '
+        'criterion), whole angle stage with detection, one bin ("Adaptive grid at equal '
+        'accuracy"). Equal iterations: the defaults, SAMV only, dense = whole fine lattice '
+        '("Adaptive grid vs dense grid"). Compiled SAMV and the ceiling any implementation '
+        'reaches: "Adaptive vs dense grid: cost model"'),
     Row('Whole imaging pipeline per frame', '58 ms of power estimation alone (MATLAB)',
         'imaging.imaging_latency_ms', lambda f: f'{f["imaging.imaging_latency_ms"]:.2f} ms',
-        'Table 2 frame: range FFT, CFAR, Doppler, coarse + fine SAMV-2, points'),
+        'imaging section, "Latency and throughput": Table 2 frame, `process()` wall (range '
+        'FFT, CFAR, Doppler, coarse + fine SAMV-2, points)'),
     Row('Table 2: max displacement error', '0.27 mm', 'tracking.table2_max_error_mm',
         lambda f: f'{f["tracking.table2_max_error_mm"]:.4f} mm (every chirp of '
                   f'{f["tracking.table2_runs"]:.0f} runs)',
@@ -354,24 +382,13 @@ ROWS = [
 
 @dataclass
 class PapersSection(Section):
-    """The papers-vs-package table; ``finish`` adds figures other sections report."""
+    """The papers-vs-package table; every row shows one figure (``finish`` re-renders)."""
 
     pictures: list[Path] = field(default_factory=list)
     curves: dict[str, list[float]] = field(default_factory=dict)
-    peers: dict[str, tuple[str, float]] = field(default_factory=dict)
 
     def finish(self, sections: list[Section]) -> None:
-        """Quote other sections' figures for the same quantities, then render the body."""
-        for row_key, keys in PEER_KEYS.items():
-            for section in sections:
-                if section is self:
-                    continue
-                key = next((k for k in keys if k in section.figures), None)
-                if key is not None:
-                    value = section.figures[key]
-                    text = f'{value:.4g}' if isinstance(value, float) else str(value)
-                    self.peers[row_key] = (f'`{key}` = {text} in "{section.title}"', value)
-                    break
+        """Render the body; the rows already hold the other sections' own figures."""
         self.body = self.render()
 
     def render(self) -> str:
@@ -382,9 +399,7 @@ class PapersSection(Section):
                 ours = row.ours(mine)
             except KeyError:
                 ours = 'not measured'
-            peer = self.peers.get(row.key, ('', 0.0))[0]
-            rows.append([row.claim, row.paper, ours + (f'; {peer}' if peer else ''),
-                         row.scenario])
+            rows.append([row.claim, row.paper, ours, row.scenario])
         table = markdown_table(['claim', 'paper', 'this package (this run)', 'scenario'], rows)
         curves = self.curves
         lines = [
@@ -397,7 +412,9 @@ class PapersSection(Section):
             'simulated truth (the paper measured the end point of each move 20 times with a '
             'stage); displacement is compared from the track\'s origin (its first chirp, the '
             'start range being known, as in the paper). The tracking rows are the runs of the '
-            '"Tracking (ETBF)" section, measured once.', '',
+            '"Tracking (ETBF)" section, measured once; the imaging rows are the "Imaging" '
+            'section\'s figures (`bench_imaging.measure`, measured once) except IAA and '
+            'Tables 4-5, which only this table measures.', '',
             '### Scaling', '',
         ]
         if curves:
@@ -423,7 +440,7 @@ class PapersSection(Section):
 
 def run(context: BenchContext) -> PapersSection:
     """Measure everything the table needs and draw the scaling curves."""
-    figures: dict[str, float] = {}
+    figures: dict[str, Any] = {}
     figures.update({f'imaging.{k}': v for k, v in measure_imaging(context.quick).items()})
     figures.update({f'tracking.{k}': v for k, v in measure_tracking(context.quick).items()})
     pictures, curves = scaling_curves(context)
