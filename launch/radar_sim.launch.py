@@ -10,69 +10,38 @@ Every node runs in ``namespace`` (relative topics: <namespace>/frames, /config, 
 cloud (rviz/fmcw_radar.rviz, in <frame_id>, coloured by radial velocity).
 """
 
+import os
+
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
-from launch.conditions import IfCondition
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.actions import DeclareLaunchArgument, IncludeLaunchDescription
+from launch.launch_description_sources import PythonLaunchDescriptionSource
+from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
-from launch_ros.substitutions import FindPackageShare
 
 PACKAGE = 'fmcw_radar'
-POSE = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
+# Beside this file in share/fmcw_radar/launch. A plain path, not a substitution, so that
+# `ros2 launch ... --show-args` lists its arguments (imaging_params, publish_tf, ...) too.
+PIPELINE = 'pipeline.launch.py'
 
 
 def generate_launch_description() -> LaunchDescription:
-    config = PathJoinSubstitution([FindPackageShare(PACKAGE), 'config'])
     namespace = LaunchConfiguration('namespace')
     frame_id = LaunchConfiguration('frame_id')
-    frames_qos = {'qos.subscriber.reliability': LaunchConfiguration('frames_reliability')}
     arguments = [
         DeclareLaunchArgument('namespace', default_value='radar',
                               description='namespace of the three nodes and their topics'),
         DeclareLaunchArgument('scenario', default_value='demo_room_60ghz',
                               description='simulator scenario (name in config/scenarios or file)'),
-        DeclareLaunchArgument('imaging_params',
-                              default_value=PathJoinSubstitution([config, 'imaging.yaml']),
-                              description='ROS parameters file of imaging_node'),
-        DeclareLaunchArgument('tracking_params',
-                              default_value=PathJoinSubstitution([config, 'tracking.yaml']),
-                              description='ROS parameters file of tracking_node'),
-        DeclareLaunchArgument('frames_reliability', default_value='reliable',
-                              description='QoS reliability of the frame subscriptions: reliable '
-                              '(no frame lost; raw frames over 512 kB are lossy best effort in '
-                              'Fast DDS) or best_effort (REP 2003 sensor data)'),
         DeclareLaunchArgument('frame_id', default_value='radar_link',
                               description='TF frame of the radar'),
-        DeclareLaunchArgument('publish_tf', default_value='false',
-                              description='publish the static transform base_link -> frame_id'),
-        DeclareLaunchArgument('rviz', default_value='false',
-                              description='start rviz2 with share/fmcw_radar/rviz/fmcw_radar.rviz '
-                              '(the point cloud coloured by velocity, in frame_id)'),
-        *[DeclareLaunchArgument(axis, default_value='0.0',
-                                description=f'radar pose in base_link: {axis} (m or rad)')
-          for axis in POSE],
     ]
     driver = Node(package=PACKAGE, executable='driver_node', name='driver_node',
                   namespace=namespace, output='screen',
                   parameters=[{'source': 'simulator',
                                'simulator.scenario': LaunchConfiguration('scenario'),
                                'frame_id': frame_id}])
-    imaging = Node(package=PACKAGE, executable='imaging_node', name='imaging_node',
-                   namespace=namespace, output='screen',
-                   parameters=[LaunchConfiguration('imaging_params'), frames_qos])
-    tracking = Node(package=PACKAGE, executable='tracking_node', name='tracking_node',
-                    namespace=namespace, output='screen',
-                    parameters=[LaunchConfiguration('tracking_params'), frames_qos])
-    transform = Node(package='tf2_ros', executable='static_transform_publisher',
-                     namespace=namespace,
-                     condition=IfCondition(LaunchConfiguration('publish_tf')),
-                     arguments=['--frame-id', 'base_link', '--child-frame-id', frame_id,
-                                *[item for axis in POSE
-                                  for item in (f'--{axis}', LaunchConfiguration(axis))]])
-    # The RViz file shows /radar/points (the default namespace): remapped to this one.
-    rviz = Node(package='rviz2', executable='rviz2', name='rviz2', output='screen',
-                condition=IfCondition(LaunchConfiguration('rviz')),
-                arguments=['-d', PathJoinSubstitution([FindPackageShare(PACKAGE), 'rviz',
-                                                       'fmcw_radar.rviz']), '-f', frame_id],
-                remappings=[('/radar/points', ['/', namespace, '/points'])])
-    return LaunchDescription([*arguments, driver, imaging, tracking, transform, rviz])
+    # imaging_node, tracking_node, the static TF and rviz2, with this file's arguments.
+    pipeline = IncludeLaunchDescription(
+        PythonLaunchDescriptionSource(os.path.join(os.path.dirname(__file__), PIPELINE)),
+        launch_arguments={'namespace': namespace, 'frame_id': frame_id}.items())
+    return LaunchDescription([*arguments, driver, pipeline])

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import ast
 import os
 import random
+import re
 import shutil
 import subprocess
 import sys
@@ -17,6 +19,27 @@ SHARED_DATA = REPO_ROOT.parent / 'shared' / 'data'
 # Keep DDS discovery on this machine, and away from other ROS graphs (a demo, another test run).
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random(os.getpid()).randint(100, 200)))
+
+
+def included_launch_files(name: str) -> list[str]:
+    """A launch file of launch/ and, recursively, those it includes (named by a string
+    constant: ``'pipeline.launch.py'``), in inclusion order, each once."""
+    names = [name]
+    for current in names:
+        tree = ast.parse((REPO_ROOT / 'launch' / current).read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str) and \
+                    re.fullmatch(r'[\w-]+\.launch\.py', node.value) and node.value not in names:
+                names.append(node.value)
+    return names
+
+
+def launch_tree(name: str) -> ast.Module:
+    """The syntax tree of a launch file with those of the files it includes, as one module:
+    what ``ros2 launch`` of it declares and starts (Node, DeclareLaunchArgument calls)."""
+    body = [statement for included in included_launch_files(name)
+            for statement in ast.parse((REPO_ROOT / 'launch' / included).read_text()).body]
+    return ast.Module(body=body, type_ignores=[])
 
 
 @pytest.fixture(scope='session')

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import REPO_ROOT
+from conftest import REPO_ROOT, included_launch_files, launch_tree
 
 from fmcw_radar.core.config import to_dict
 from fmcw_radar.core.device.settings import (
@@ -28,6 +28,7 @@ REQUIRED = {
     'radar_sim.launch.py': {'driver_node', 'imaging_node', 'tracking_node'},
     'radar_serial.launch.py': {'driver_node', 'imaging_node', 'tracking_node'},
     'radar_dca1000.launch.py': {'driver_node', 'imaging_node', 'tracking_node'},
+    'pipeline.launch.py': {'imaging_node', 'tracking_node'},
     'imaging.launch.py': {'imaging_node'},
     'tracking.launch.py': {'tracking_node'},
 }
@@ -54,10 +55,11 @@ def constant(node: ast.expr | None) -> object:
 @pytest.mark.parametrize('name', sorted(REQUIRED))
 def test_launch_file_parses_and_references_what_exists(name: str) -> None:
     path = LAUNCH / name
-    tree = ast.parse(path.read_text(), filename=str(path))
-    functions = {f.name for f in tree.body if isinstance(f, ast.FunctionDef)}
+    own = ast.parse(path.read_text(), filename=str(path))
+    functions = {f.name for f in own.body if isinstance(f, ast.FunctionDef)}
     assert 'generate_launch_description' in functions
-    assert ast.get_docstring(tree), 'say how to launch it'
+    assert ast.get_docstring(own), 'say how to launch it'
+    tree = launch_tree(name)   # with the files it includes: what `ros2 launch` of it starts
 
     nodes = calls(tree, 'Node')
     ours = [n for n in nodes if constant(keyword(n, 'package')) == 'fmcw_radar'
@@ -76,16 +78,47 @@ def test_launch_file_parses_and_references_what_exists(name: str) -> None:
     # Configuration files as launch arguments, defaulting to installed files that exist.
     for yaml_name in re.findall(r"'([\w.-]+\.yaml)'", path.read_text()):
         assert (REPO_ROOT / 'config' / yaml_name).is_file(), yaml_name
-    if len(REQUIRED[name]) == 3:
+    if len(REQUIRED[name]) >= 2:
         assert {'imaging_params', 'tracking_params', 'frame_id', 'publish_tf'} <= arguments
 
 
 FULL_PIPELINES = ['radar_sim.launch.py', 'radar_serial.launch.py', 'radar_dca1000.launch.py']
 
 
+def declared_defaults(name: str) -> dict[object, str]:
+    """Launch argument -> its default (source text) in one launch file, includes left out."""
+    tree = ast.parse((LAUNCH / name).read_text())
+    return {constant(c.args[0]): ast.unparse(keyword(c, 'default_value'))
+            for c in calls(tree, 'DeclareLaunchArgument') if c.args}
+
+
+@pytest.mark.parametrize('name', FULL_PIPELINES)
+def test_full_pipelines_include_the_shared_part_with_their_namespace(name: str) -> None:
+    """A radar_* file starts its driver and includes pipeline.launch.py (imaging, tracking,
+    TF, rviz2), which includes imaging.launch.py and tracking.launch.py: each node is
+    described once. The arguments a radar file declares itself (for its driver) and passes
+    on have the defaults pipeline.launch.py declares, so that file alone behaves the same."""
+    assert included_launch_files(name) == [name, 'pipeline.launch.py', 'imaging.launch.py',
+                                           'tracking.launch.py']
+    tree = ast.parse((LAUNCH / name).read_text())
+    (include,) = calls(tree, 'IncludeLaunchDescription')
+    # A path without substitutions: `ros2 launch --show-args` lists the included arguments.
+    assert 'os.path.join(os.path.dirname(__file__), PIPELINE)' in ast.unparse(include)
+    passed = ast.unparse(keyword(include, 'launch_arguments'))
+    own, shared = declared_defaults(name), declared_defaults('pipeline.launch.py')
+    for argument in own.keys() & shared.keys():
+        assert own[argument] == shared[argument], argument
+        assert f"'{argument}'" in passed, argument
+    assert {'namespace', 'frame_id'} <= own.keys() & shared.keys()
+    # Each node is described in one file only.
+    ours = [constant(keyword(n, 'executable')) for n in calls(launch_tree(name), 'Node')
+            if getattr(keyword(n, 'package'), 'id', None) == 'PACKAGE']
+    assert sorted(ours) == ['driver_node', 'imaging_node', 'tracking_node']
+
+
 @pytest.mark.parametrize('name', FULL_PIPELINES)
 def test_driver_parameters_exist(name: str) -> None:
-    tree = ast.parse((LAUNCH / name).read_text())
+    tree = launch_tree(name)
     driver = next(n for n in calls(tree, 'Node')
                   if constant(keyword(n, 'executable')) == 'driver_node')
     parameters = keyword(driver, 'parameters')
@@ -98,7 +131,7 @@ def test_driver_parameters_exist(name: str) -> None:
 
 @pytest.mark.parametrize('name', FULL_PIPELINES)
 def test_rviz_argument_starts_rviz2_with_the_installed_view(name: str) -> None:
-    tree = ast.parse((LAUNCH / name).read_text())
+    tree = launch_tree(name)
     declared = {constant(c.args[0]): constant(keyword(c, 'default_value'))
                 for c in calls(tree, 'DeclareLaunchArgument')}
     assert declared['rviz'] == 'false'
@@ -135,7 +168,7 @@ def test_rviz_view_shows_the_points_in_the_radar_frame_at_their_qos() -> None:
     assert all(c.startswith('rviz_default_plugins/') for c in classes[len(view['Panels']):])
     assert manager['Global Options']['Fixed Frame'] == DEFAULT_FRAME_ID
     points = rviz_points_display()
-    tree = ast.parse((LAUNCH / 'radar_sim.launch.py').read_text())
+    tree = launch_tree('radar_sim.launch.py')
     namespace = next(constant(keyword(c, 'default_value'))
                      for c in calls(tree, 'DeclareLaunchArgument')
                      if constant(c.args[0]) == 'namespace')
@@ -153,7 +186,7 @@ def test_rviz_view_shows_the_points_in_the_radar_frame_at_their_qos() -> None:
 
 
 def test_default_scenario_exists() -> None:
-    tree = ast.parse((LAUNCH / 'radar_sim.launch.py').read_text())
+    tree = launch_tree('radar_sim.launch.py')
     declared = {constant(c.args[0]): constant(keyword(c, 'default_value'))
                 for c in calls(tree, 'DeclareLaunchArgument')}
     scenario = declared['scenario']
@@ -167,7 +200,7 @@ def test_dca1000_launch_arguments_are_the_issue_s_and_their_defaults_the_setting
     from fmcw_radar.core.device.settings import Dca1000Settings
     from fmcw_radar.core.protocol.mmwave_cfg import read_mmwave_cfg
 
-    tree = ast.parse((LAUNCH / 'radar_dca1000.launch.py').read_text())
+    tree = launch_tree('radar_dca1000.launch.py')
     declared = {constant(c.args[0]): constant(keyword(c, 'default_value'))
                 for c in calls(tree, 'DeclareLaunchArgument')}
     defaults = Dca1000Settings()

@@ -24,7 +24,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from conftest import REPO_ROOT
+from conftest import REPO_ROOT, launch_tree
 
 from fmcw_radar.cli.supervisor import ProcessGroup
 
@@ -152,9 +152,9 @@ def console_scripts() -> set[str]:
 
 
 def launch_arguments(launch_file: str) -> set[str]:
-    """Names of the DeclareLaunchArgument calls of a launch file, also those declared in a
-    comprehension over a module-level tuple (``for axis in POSE``)."""
-    tree = ast.parse((REPO_ROOT / 'launch' / launch_file).read_text())
+    """Names of the DeclareLaunchArgument calls of a launch file and of the files it includes,
+    also those declared in a comprehension over a module-level tuple (``for axis in POSE``)."""
+    tree = launch_tree(launch_file)
     constants = {target.id: ast.literal_eval(node.value) for node in tree.body
                  if isinstance(node, ast.Assign) and isinstance(node.value, ast.Tuple)
                  for target in node.targets if isinstance(target, ast.Name)}
